@@ -1,0 +1,30 @@
+# Two commands for a reader (see README): `make demo` and `make test`.
+# Every target bootstraps .venv on a fresh machine by itself.
+
+VENV   ?= .venv
+PY     := $(VENV)/bin/python
+STAMP  := $(VENV)/.installed
+PYTHON ?= python3
+
+.PHONY: demo test book clean-book install
+
+install: $(STAMP)
+
+$(STAMP): pyproject.toml
+	test -x $(PY) || $(PYTHON) -m venv $(VENV)
+	# the CPU build of torch first: a bare `torch` would pull a multi-GB CUDA build
+	$(PY) -m pip install -q "torch==2.13.0"
+	$(PY) -m pip install -q -e ".[book,grading,dev]"
+	touch $(STAMP)
+
+demo: $(STAMP)
+	$(VENV)/bin/msslam-teach demo
+
+test: $(STAMP)
+	$(PY) -m pytest -q
+
+book: $(STAMP)
+	$(VENV)/bin/jupyter-book build book -W -n --keep-going
+
+clean-book:
+	rm -rf book/_build

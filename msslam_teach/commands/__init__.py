@@ -1,0 +1,1 @@
+"""One module per ``msslam-teach`` subcommand (see :mod:`msslam_teach.cli`)."""
