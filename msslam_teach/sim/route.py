@@ -70,7 +70,7 @@ def plan_route(route, start, step_length: float = 5.0) -> RoutePlan:
         length = float(np.hypot(*leg))
         if length < 1e-9:
             continue
-        target = float(np.arctan2(leg[1], leg[0]))
+        target = float(wrap_angle(np.arctan2(leg[1], leg[0])))
         n = int(np.ceil(length / step_length - 1e-9))
         pieces = np.full(n, step_length)
         pieces[-1] = length - step_length * (n - 1)
