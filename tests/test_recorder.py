@@ -88,3 +88,23 @@ def test_plot_map_draws_walls_corners_and_joists():
     assert any(len(line.get_xdata()) == len(WORLD.corners) for line in ax.lines)
     assert ax.collections  # the joist shading
     plt.close(ax.figure)
+
+
+def test_live_mode_redraws_every_k_steps(monkeypatch):
+    import IPython.display
+
+    shown = []
+
+    class Handle:
+        def update(self, fig):
+            shown.append(("update", fig))
+
+    def fake_display(fig, display_id=False):
+        shown.append(("display", fig))
+        return Handle()
+
+    monkeypatch.setattr(IPython.display, "display", fake_display)
+    rec = Recorder(mode="live", every=16)
+    rec.subscribe(MapView(WORLD))
+    simulate_run(recorder=rec)
+    assert [kind for kind, _ in shown] == ["display", "update", "update", "update"]
