@@ -1,0 +1,175 @@
+"""One pose from a cloud of particles (thesis §6.1.2, "Estimate Extraction").
+
+The thesis tried three ways and kept the last: the best particle (noisy, and
+occasionally far off when a bad particle scores well), the mean (smooth, but
+lands between two clusters that track two hypotheses; a weighted mean helps a
+little), and k-means with 3 clusters, dropping empty clusters and reporting
+the centroid of the cluster with the largest total weight.
+
+Every function takes a :class:`~msslam_teach.localization.particles.ParticleSet`
+and returns a ``(3,)`` array ``[x, y, theta]``; headings are averaged on the
+circle (the mean of unit vectors), never as raw numbers.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+from scipy.cluster.vq import kmeans2
+
+from msslam_teach.localization.particles import ParticleSet
+
+
+def circular_mean(angles, weights=None) -> float:
+    """Weighted mean direction of ``angles`` (rad), from the mean unit vector.
+
+    If the vectors cancel exactly (e.g. two opposite headings) the result is
+    the direction of the first angle, so it is always finite.
+    """
+    a = np.asarray(angles, dtype=float)
+    w = np.ones_like(a) if weights is None else np.asarray(weights, dtype=float)
+    s = float(np.dot(w, np.sin(a)))
+    c = float(np.dot(w, np.cos(a)))
+    if abs(s) < 1e-12 and abs(c) < 1e-12:
+        return float(a[0])
+    return float(np.arctan2(s, c))
+
+
+def best_particle(particles: ParticleSet) -> np.ndarray:
+    """The pose of the particle with the largest weight (ties: the first)."""
+    i = int(np.argmax(particles.log_w))
+    return np.array([particles.x[i], particles.y[i], particles.theta[i]])
+
+
+def mean_pose(particles: ParticleSet) -> np.ndarray:
+    """The unweighted mean pose (circular mean heading)."""
+    return np.array([particles.x.mean(), particles.y.mean(), circular_mean(particles.theta)])
+
+
+def weighted_mean_pose(particles: ParticleSet) -> np.ndarray:
+    """The weighted mean pose, weights from the normalised log-weights."""
+    w = particles.weights()
+    return np.array([np.dot(w, particles.x), np.dot(w, particles.y), circular_mean(particles.theta, w)])
+
+
+def kmeans_clusters(particles: ParticleSet, k: int = 3, rng=None, iterations: int = 10):
+    """Cluster the particle positions with SciPy's k-means (``kmeans2``, k-means++ start).
+
+    Parameters
+    ----------
+    particles : ParticleSet
+    k : int
+        Number of clusters (thesis: 3); fewer if there are fewer particles.
+    rng : numpy.random.Generator or int, optional
+        Seeds the k-means++ initialisation; same seed, same clusters.
+    iterations : int
+        k-means iterations.
+
+    Returns
+    -------
+    labels : (P,) ndarray of int
+        Cluster of each particle, relabelled ``0 .. K-1`` over the non-empty
+        clusters only (empty clusters are dropped).
+    total_weight : (K,) ndarray
+        Sum of normalised weights of each kept cluster.
+    """
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
+        raise ValueError(f"k must be a whole number of clusters >= 1, got {k!r}")
+    if rng is None:
+        rng = np.random.default_rng(0)
+    elif not isinstance(rng, np.random.Generator):
+        rng = np.random.default_rng(rng)
+    xy = particles.xy
+    k = min(int(k), particles.n)
+    w = particles.weights()
+    if k == 1 or np.ptp(xy, axis=0).max() == 0.0:
+        labels = np.zeros(particles.n, dtype=np.intp)
+    else:
+        with warnings.catch_warnings():
+            # an empty cluster is expected (and dropped below), not a problem
+            warnings.filterwarnings("ignore", message="One of the clusters is empty")
+            # k-means++ divides by zero when there are fewer distinct points
+            # than clusters; then start from random particles instead
+            warnings.filterwarnings("error", category=RuntimeWarning)
+            try:
+                _, labels = kmeans2(xy, k, iter=iterations, minit="++", rng=rng, check_finite=False)
+            except (RuntimeWarning, ValueError):
+                _, labels = kmeans2(xy, k, iter=iterations, minit="points", rng=rng, check_finite=False)
+    used, labels = np.unique(labels, return_inverse=True)
+    total = np.bincount(labels, weights=w, minlength=used.size)
+    return labels.astype(np.intp), total
+
+
+def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: float = 0.0) -> np.ndarray:
+    """Centroid of the heaviest of ``k`` k-means clusters (thesis §6.1.2, App. C.2).
+
+    The thesis' choice: cluster the positions into 3 groups, drop empty ones,
+    keep the group with the largest cumulative weight, report its centroid.
+    The centroid here is the weighted mean of the cluster's members (equal
+    to the plain centroid right after resampling, when weights are equal),
+    with the circular mean of their headings.
+
+    Parameters
+    ----------
+    particles : ParticleSet
+    k : int
+        Number of clusters (thesis: 3).
+    rng : numpy.random.Generator or int, optional
+        Seeds k-means; same seed, same estimate.
+    merge_distance : float
+        Clusters whose centroid lies within this many inches of the winning
+        cluster's centroid join it (0, the thesis, merges nothing). k-means
+        always splits one compact cloud into ``k`` pieces, so the thesis
+        estimate sits a little off-centre of a unimodal cloud; merging close
+        pieces removes that bias while two distant hypotheses stay apart.
+    """
+    if not np.isfinite(merge_distance) or merge_distance < 0:
+        raise ValueError(f"merge_distance must be a finite number of inches >= 0, got {merge_distance!r}")
+    labels, total = kmeans_clusters(particles, k, rng)
+    best = int(np.argmax(total))
+    members = labels == best
+    if merge_distance > 0 and total.size > 1:
+        xy = particles.xy
+        counts = np.bincount(labels, minlength=total.size).astype(float)
+        cx = np.bincount(labels, weights=xy[:, 0], minlength=total.size) / counts
+        cy = np.bincount(labels, weights=xy[:, 1], minlength=total.size) / counts
+        near = np.hypot(cx - cx[best], cy - cy[best]) <= merge_distance
+        members = near[labels]
+    w = particles.weights()[members]
+    if not w.sum() > 0:
+        w = np.ones(int(members.sum()))
+    w = w / w.sum()
+    return np.array([
+        np.dot(w, particles.x[members]),
+        np.dot(w, particles.y[members]),
+        circular_mean(particles.theta[members], w),
+    ])
+
+
+MERGE_DISTANCE = 8.0
+"""Merge radius (in) of the ``kmeans_merged`` estimator: a little over the
+spread of a converged cloud on the default map."""
+
+ESTIMATORS = {
+    "best": best_particle,
+    "mean": mean_pose,
+    "weighted_mean": weighted_mean_pose,
+    "kmeans": kmeans_pose,
+    "kmeans_merged": lambda particles, rng=None: kmeans_pose(particles, rng=rng, merge_distance=MERGE_DISTANCE),
+}
+"""Estimate extractors by name."""
+
+
+def extract_estimate(particles: ParticleSet, method: str = "kmeans", rng=None) -> np.ndarray:
+    """The pose estimate by ``method`` (``best``, ``mean``, ``weighted_mean``, ``kmeans``, ``kmeans_merged``)."""
+    if method not in ESTIMATORS:
+        raise ValueError(f"unknown estimate method {method!r}; expected one of {', '.join(ESTIMATORS)}")
+    if method == "kmeans":
+        return kmeans_pose(particles, rng=rng)
+    if method == "kmeans_merged":
+        return kmeans_pose(particles, rng=rng, merge_distance=MERGE_DISTANCE)
+    return ESTIMATORS[method](particles)
+
+
+__all__ = ["circular_mean", "best_particle", "mean_pose", "weighted_mean_pose", "kmeans_clusters", "kmeans_pose", "ESTIMATORS", "extract_estimate"]
