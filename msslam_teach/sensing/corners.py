@@ -1,0 +1,279 @@
+"""Corner extraction from an IR range scan (thesis §2.1.2.3).
+
+Two extractors, both returning corners as robot-frame points ``(K, 2)``
+(x ahead, y to the left, inches):
+
+``window`` — the sliding-window angle test. For every sample, the vectors to
+the sample ``window`` places to its left and to its right make an angle
+(eq. 2.1, ``arccos(v_i . v_j / |v_i| |v_j|)``): 180° on a straight wall,
+about 90° at a square corner. Samples whose angle is below the threshold
+(120°, thesis §2.1.2.3) are corner candidates; the *inward search* then keeps,
+from each run of neighbouring candidates, the one sample with the sharpest
+angle. Computed for all beams at once.
+
+``split_merge`` — split and merge line extraction: a run of samples is split
+at the sample farthest from the chord between its ends until every sample is
+within ``split_distance`` of its line; neighbouring lines that are nearly
+collinear are merged again; a corner is where two neighbouring lines meet at
+an angle sharper than the threshold, placed at the intersection of their
+least-squares fits.
+
+Either way the scan is first cut into *runs* of consecutive in-range beams
+without a jump in range, so the free end of a wall seen against a far wall
+(a range jump, not a bend) is never taken for a corner.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from msslam_teach.io.types import RangeScan
+
+METHODS = ("window", "split_merge")
+
+
+def check_scan(scan) -> RangeScan:
+    """Validate an IR scan: a :class:`RangeScan` with no NaN and no negative range."""
+    if not isinstance(scan, RangeScan):
+        raise ValueError(f"an IR reading must hold a RangeScan, got {type(scan).__name__}")
+    r = scan.ranges
+    if np.isnan(r).any():
+        i = int(np.flatnonzero(np.isnan(r))[0])
+        raise ValueError(f"IR scan range {i} is NaN; expected a distance in inches or inf (out of range)")
+    if (r < 0).any():
+        i = int(np.flatnonzero(r < 0)[0])
+        raise ValueError(f"IR scan range {i} is {r[i]!r}; expected a distance >= 0 in or inf")
+    if not np.all(np.isfinite(scan.angles)):
+        i = int(np.flatnonzero(~np.isfinite(scan.angles))[0])
+        raise ValueError(f"IR scan beam angle {i} is {scan.angles[i]!r}; expected a finite angle in radians")
+    return scan
+
+
+def scan_points(scan: RangeScan):
+    """Robot-frame end points of in-range beams and the run each belongs to.
+
+    Returns
+    -------
+    points : (N, 2) ndarray
+    run : (N,) int ndarray
+        Run label: consecutive beams with a finite range and no range jump.
+    """
+    ok = np.isfinite(scan.ranges)
+    a = scan.angles[ok]
+    r = scan.ranges[ok]
+    pts = np.column_stack([r * np.cos(a), r * np.sin(a)])
+    if len(pts) == 0:
+        return pts, np.zeros(0, dtype=int)
+    beam = np.flatnonzero(ok)
+    gap = np.diff(beam) > 1
+    step = np.hypot(*np.diff(pts, axis=0).T)
+    spacing = np.abs(np.diff(a))
+    # a jump: far more than the beam spacing and the range noise explain
+    jump = step > np.maximum(4.0, 4.0 * np.minimum(r[:-1], r[1:]) * spacing)
+    run = np.concatenate([[0], np.cumsum(gap | jump)])
+    return pts, run
+
+
+def window_angles(points: np.ndarray, run: np.ndarray, window: int):
+    """Eq. 2.1 at every sample: the angle between the vectors to the samples
+    ``window`` places either side (NaN where the window leaves the run)."""
+    n = len(points)
+    ang = np.full(n, np.nan)
+    if n < 2 * window + 1:
+        return ang
+    i = np.arange(window, n - window)
+    v1 = points[i - window] - points[i]
+    v2 = points[i + window] - points[i]
+    n1 = np.hypot(*v1.T)
+    n2 = np.hypot(*v2.T)
+    same = (run[i - window] == run[i]) & (run[i + window] == run[i])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        cos = np.einsum("ij,ij->i", v1, v2) / (n1 * n2)
+    a = np.arccos(np.clip(cos, -1.0, 1.0))
+    ang[i] = np.where(same & (n1 > 0) & (n2 > 0), a, np.nan)
+    return ang
+
+
+def smooth_points(points: np.ndarray, run: np.ndarray, half: int) -> np.ndarray:
+    """Moving average of ``2 half + 1`` samples that never mixes two runs."""
+    n = len(points)
+    if half <= 0 or n == 0:
+        return points
+    i = np.arange(n)
+    starts = np.concatenate([[0], np.flatnonzero(np.diff(run)) + 1])
+    ends = np.append(starts[1:], n) - 1
+    which = np.searchsorted(starts, i, side="right") - 1
+    lo = np.maximum(i - half, starts[which])
+    hi = np.minimum(i + half, ends[which])
+    cs = np.vstack([np.zeros((1, 2)), np.cumsum(points, axis=0)])
+    return (cs[hi + 1] - cs[lo]) / (hi - lo + 1)[:, None]
+
+
+def _window_corners(points, run, window, threshold, min_arm, smooth):
+    points = smooth_points(points, run, smooth)
+    ang = window_angles(points, run, window)
+    n = len(points)
+    if n == 0:
+        return np.zeros((0, 2))
+    # arms must be long enough that range noise cannot fake a bend
+    i = np.arange(n)
+    lo = np.clip(i - window, 0, n - 1)
+    hi = np.clip(i + window, 0, n - 1)
+    arm = np.minimum(np.hypot(*(points[lo] - points).T), np.hypot(*(points[hi] - points).T))
+    cand = np.isfinite(ang) & (ang < threshold) & (arm >= min_arm)
+    if not cand.any():
+        return np.zeros((0, 2))
+    idx = np.flatnonzero(cand)
+    # inward search: one corner per run of neighbouring candidates, at the sharpest angle
+    starts = np.concatenate([[0], np.flatnonzero((np.diff(idx) > 1) | (np.diff(run[idx]) != 0)) + 1])
+    groups = np.repeat(np.arange(len(starts)), np.diff(np.append(starts, len(idx))))
+    a = ang[idx]
+    order = np.lexsort((a, groups))  # by group, then sharpest first
+    first = order[np.concatenate([[0], np.flatnonzero(np.diff(groups[order])) + 1])]
+    return points[idx[first]]
+
+
+def _fit_line(p):
+    """Total-least-squares line through points: (centroid, unit direction)."""
+    c = p.mean(axis=0)
+    _, _, vt = np.linalg.svd(p - c, full_matrices=False)
+    return c, vt[0]
+
+
+def _split(p, split_distance, min_points):
+    """Recursive split of one run into index ranges [a, b] (inclusive)."""
+    stack, done = [(0, len(p) - 1)], []
+    while stack:
+        a, b = stack.pop()
+        if b - a + 1 < 2 * min_points:
+            done.append((a, b))
+            continue
+        chord = p[b] - p[a]
+        length = np.hypot(*chord)
+        rel = p[a : b + 1] - p[a]
+        if length < 1e-9:
+            d = np.hypot(*rel.T)
+        else:
+            d = np.abs(rel[:, 0] * chord[1] - rel[:, 1] * chord[0]) / length
+        k = int(np.argmax(d[min_points - 1 : len(d) - min_points + 1])) + min_points - 1
+        if d[k] > split_distance:
+            stack.append((a + k, b))
+            stack.append((a, a + k))
+        else:
+            done.append((a, b))
+    return sorted(done)
+
+
+def _sm_corners(points, run, threshold, split_distance, min_points, min_length):
+    corners = []
+    for label in np.unique(run):  # a few runs per scan
+        p = points[run == label]
+        if len(p) < 2 * min_points:
+            continue
+        pieces = _split(p, split_distance, min_points)
+        lines = []
+        for a, b in pieces:
+            seg = p[a : b + 1]
+            if len(seg) < min_points or np.hypot(*(seg[-1] - seg[0])) < min_length:
+                lines.append(None)
+                continue
+            lines.append(_fit_line(seg))
+        # merge: neighbouring lines that are nearly collinear become one
+        merged, spans = [], []
+        for (a, b), line in zip(pieces, lines):
+            if line is None:
+                merged.append(None)
+                spans.append((a, b))
+                continue
+            if merged and merged[-1] is not None:
+                _, d0 = merged[-1]
+                if abs(d0 @ line[1]) > np.cos(np.deg2rad(10.0)):
+                    a0 = spans[-1][0]
+                    merged[-1] = _fit_line(p[a0 : b + 1])
+                    spans[-1] = (a0, b)
+                    continue
+            merged.append(line)
+            spans.append((a, b))
+        for i in range(len(merged) - 1):
+            l1, l2 = merged[i], merged[i + 1]
+            if l1 is None or l2 is None:
+                continue
+            (c1, d1), (c2, d2) = l1, l2
+            # orient both directions away from the shared end
+            end1, start2 = p[spans[i][1]], p[spans[i + 1][0]]
+            if (end1 - c1) @ d1 > 0:
+                d1 = -d1
+            if (start2 - c2) @ d2 < 0:
+                d2 = -d2
+            # interior angle at the junction: 180° straight, 90° square
+            interior = np.arccos(np.clip(d1 @ d2, -1.0, 1.0))
+            if interior >= threshold:
+                continue
+            m = np.column_stack([d1, -d2])
+            if abs(np.linalg.det(m)) < 1e-6:
+                corners.append(0.5 * (end1 + start2))
+                continue
+            s, _ = np.linalg.solve(m, c2 - c1)
+            corners.append(c1 + s * d1)
+    return np.asarray(corners, dtype=float).reshape(-1, 2)
+
+
+def extract_corners(scan: RangeScan, method: str = "window", threshold: float = np.deg2rad(120.0), window: int = 10,
+                    min_arm: float = 3.0, smooth: int = 2, split_distance: float = 4.0, min_points: int = 5, min_length: float = 6.0) -> np.ndarray:
+    """Corners seen in an IR scan, robot frame (thesis §2.1.2.3).
+
+    Parameters
+    ----------
+    scan : RangeScan
+        Beam angles relative to the heading, ranges in inches (``inf`` out of range).
+    method : {"window", "split_merge"}
+        The sliding-window angle test with inward search, or split and merge.
+    threshold : float
+        A bend sharper than this angle (rad) is a corner; 120° in the thesis.
+    window : int
+        Sliding window: samples from the middle sample to each end.
+    min_arm : float
+        Sliding window: both arms must be at least this long (in), so that
+        range noise on nearly coincident samples cannot fake a bend.
+    smooth : int
+        Sliding window: average each sample with ``smooth`` neighbours either
+        side (within its run) before the test; 0 is the plain thesis test.
+    split_distance : float
+        Split and merge: largest distance (in) of a sample from its line.
+    min_points, min_length : int, float
+        Split and merge: a line needs this many samples and this length (in).
+
+    Returns
+    -------
+    (K, 2) ndarray
+        Corner positions ``[x, y]`` in the robot frame, inches.
+
+    Raises
+    ------
+    ValueError
+        NaN or negative ranges, or an unknown method or bad parameter.
+    """
+    check_scan(scan)
+    if method not in METHODS:
+        raise ValueError(f"corner method {method!r} is not known; expected one of {', '.join(METHODS)}")
+    if not (0 < threshold < np.pi):
+        raise ValueError(f"corner threshold must be an angle in (0, pi) rad, got {threshold!r}")
+    if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1:
+        raise ValueError(f"corner window must be a whole number of samples >= 1, got {window!r}")
+    for name, v in (("min_arm", min_arm), ("split_distance", split_distance), ("min_length", min_length)):
+        if not np.isfinite(v) or v < 0:
+            raise ValueError(f"corner {name} must be a finite number >= 0 in, got {v!r}")
+    if isinstance(min_points, bool) or not isinstance(min_points, (int, np.integer)) or min_points < 2:
+        raise ValueError(f"corner min_points must be a whole number >= 2, got {min_points!r}")
+    points, run = scan_points(scan)
+    if method == "window":
+        return _window_corners(points, run, int(window), threshold, min_arm, int(smooth))
+    return _sm_corners(points, run, threshold, split_distance, int(min_points), min_length)
+
+
+def to_world(corners: np.ndarray, pose) -> np.ndarray:
+    """Robot-frame corners ``(K, 2)`` to world coordinates from ``pose`` [x, y, theta]."""
+    x, y, th = pose
+    c, s = np.cos(th), np.sin(th)
+    corners = np.asarray(corners, dtype=float).reshape(-1, 2)
+    return np.column_stack([x + c * corners[:, 0] - s * corners[:, 1], y + s * corners[:, 0] + c * corners[:, 1]])

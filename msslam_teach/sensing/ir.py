@@ -1,0 +1,223 @@
+"""The IR corner sensor model (thesis §5.1.3.1, Alg. 4).
+
+Corners are extracted from the scan (§2.1.2.3, :mod:`.corners`). A robot at
+pose ``p`` would put the detected corner ``k`` (robot frame ``c_k``, range
+``d_k``, beam direction ``phi_k``) at ``p_xy + R(theta) c_k``. Alg. 4 scores the
+pose by a 2-D Gaussian between that point and every map corner ``m``:
+
+    w(p) = floor + (1/K) sum_k sum_m exp(-1/2 [(e . u_k / s_along(d_k))^2
+                                                + (e . n_k / s_across(d_k))^2]),
+    e = p_xy + R(theta) c_k - m,
+
+with ``u_k`` along the beam (``theta + phi_k``), ``n_k`` across it, and both
+sigmas linear in range (the distance error along the beam, the angular error
+across it). Each Gaussian peaks at 1 and the sum is divided by the number of
+detected corners, so a pose where every detected corner lands on a map
+corner scores about 1.
+
+On a grid the map is the same sum seen from the robot's side: the Gaussian of
+pair ``(k, m)`` is centred on the robot position ``m - R(theta) c_k``. The fast
+path splats every pair's Gaussian onto a window of cells around that centre
+(5 sigma) in one vectorized ``bincount``, instead of evaluating every pair at
+every cell.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+import numpy as np
+
+from msslam_teach.sensing._config import fraction, positive
+from msslam_teach.sensing.base import GridSpec, SensorModel, as_generator, check_count, check_grid, check_poses, finite_number
+from msslam_teach.sensing.corners import METHODS, check_scan, extract_corners
+
+_CHUNK = 2_000_000  # pose x pair elements per block when evaluating on poses
+
+
+@dataclass(frozen=True)
+class IRConfig:
+    """Settings of the IR probability map (thesis Alg. 4).
+
+    Parameters
+    ----------
+    along0, along_slope : float
+        Sigma along the beam, ``along0 + along_slope * d`` (in; in per in).
+    across0, across_slope : float
+        Sigma across the beam, ``across0 + across_slope * d``.
+    floor : float
+        Likelihood added everywhere (a detected corner may be spurious), in [0, 1).
+    corner_method : str
+        Corner extractor, ``window`` or ``split_merge`` (§2.1.2.3).
+    truncate : float
+        Grid fast path: each Gaussian is evaluated out to this many sigmas.
+    """
+
+    along0: float = 1.5
+    along_slope: float = 0.01
+    across0: float = 1.5
+    across_slope: float = 0.035
+    floor: float = 0.02
+    corner_method: str = "split_merge"
+    truncate: float = 5.0
+
+    def __post_init__(self):
+        for name in ("along0", "across0", "truncate"):
+            positive(f"ir.{name}", getattr(self, name))
+        for name in ("along_slope", "across_slope"):
+            positive(f"ir.{name}", getattr(self, name), allow_zero=True)
+        fraction("ir.floor", self.floor)
+        if self.corner_method not in METHODS:
+            raise ValueError(f"ir.corner_method {self.corner_method!r} is not known; expected one of {', '.join(METHODS)}")
+
+
+class IRCornerModel(SensorModel):
+    """IR scan → corners → sum of 2-D Gaussians against the map corners (Alg. 4).
+
+    Parameters
+    ----------
+    world : WorldMap
+        Its ``corners`` (M, 2) are the known map features ``{m | x, y}``.
+    config : IRConfig
+    map_corners : (M, 2) array, optional
+        Use these corners instead of the world's (e.g. a learned map).
+    """
+
+    sensor = "ir"
+
+    def __init__(self, world, config: IRConfig | None = None, map_corners=None):
+        self.world = world
+        self.config = config or IRConfig()
+        mc = world.corners if map_corners is None else map_corners
+        self.map_corners = np.asarray(mc, dtype=float).reshape(-1, 2)
+
+    @classmethod
+    def from_world(cls, world, noise=None, **overrides) -> "IRCornerModel":
+        """The model with the thesis' noise (``noise.ir_sigma`` sets the range part of sigma along)."""
+        cfg = IRConfig(**overrides)
+        if noise is not None and "along0" not in overrides:
+            cfg = replace(cfg, along0=0.5 + float(noise.ir_sigma))
+        return cls(world, cfg)
+
+    # -- corners ----------------------------------------------------------
+    def corners(self, reading) -> np.ndarray:
+        """Detected corners in the robot frame, ``(K, 2)``."""
+        self._check_reading(reading)
+        scan = check_scan(reading.data)
+        return extract_corners(scan, method=self.config.corner_method)
+
+    def _sigmas(self, corners):
+        d = np.hypot(corners[:, 0], corners[:, 1])
+        cfg = self.config
+        return cfg.along0 + cfg.along_slope * d, cfg.across0 + cfg.across_slope * d, np.arctan2(corners[:, 1], corners[:, 0])
+
+    # -- weight -----------------------------------------------------------
+    def weight(self, reading, poses) -> np.ndarray:
+        """Alg. 4 at each pose: ``(P,)``, NaN if the scan shows no corner."""
+        poses = check_poses(poses)
+        c = self.corners(reading)
+        return self._weight_corners(c, poses)
+
+    def _weight_corners(self, c, poses):
+        P, K, M = len(poses), len(c), len(self.map_corners)
+        if K == 0 or M == 0:
+            return np.full(P, np.nan)
+        sa, sc, phi = self._sigmas(c)
+        out = np.empty(P)
+        block = max(1, _CHUNK // (K * M))
+        for lo in range(0, P, block):  # blocks of poses, to bound memory
+            p = poses[lo : lo + block]
+            th = p[:, 2:3]
+            cos, sin = np.cos(th), np.sin(th)
+            wx = p[:, 0:1] + cos * c[None, :, 0] - sin * c[None, :, 1]  # (B, K)
+            wy = p[:, 1:2] + sin * c[None, :, 0] + cos * c[None, :, 1]
+            ex = wx[:, :, None] - self.map_corners[None, None, :, 0]  # (B, K, M)
+            ey = wy[:, :, None] - self.map_corners[None, None, :, 1]
+            psi = th + phi[None, :]
+            ux, uy = np.cos(psi)[:, :, None], np.sin(psi)[:, :, None]
+            ea = (ex * ux + ey * uy) / sa[None, :, None]
+            ec = (-ex * uy + ey * ux) / sc[None, :, None]
+            out[lo : lo + block] = np.exp(-0.5 * (ea**2 + ec**2)).sum(axis=(1, 2)) / K
+        return self.config.floor + out
+
+    # -- the probability map ----------------------------------------------
+    def likelihood_grid(self, reading, grid: GridSpec, heading: float | None = None) -> np.ndarray:
+        """Alg. 4's probability map on ``grid`` (fast splatting path).
+
+        Equal to :meth:`weight` at the cell centres up to the truncation at
+        ``config.truncate`` sigmas (relative error < exp(-truncate^2 / 2)).
+        """
+        grid = check_grid(grid)
+        self._check_heading(grid, heading)
+        c = self.corners(reading)
+        return self.map_from_corners(c, grid, heading)
+
+    def map_from_corners(self, c, grid: GridSpec, heading=None) -> np.ndarray:
+        """The probability map for already extracted robot-frame corners ``c`` (K, 2)."""
+        c = np.asarray(c, dtype=float).reshape(-1, 2)
+        K, M = len(c), len(self.map_corners)
+        if K == 0 or M == 0:
+            return np.full(grid.shape, np.nan)
+        sa, sc, phi = self._sigmas(c)
+        thetas = np.array([finite_number(heading, "heading")]) if grid.n_theta == 0 else grid.thetas
+        T = len(thetas)
+        th = thetas[:, None, None]  # (T, 1, 1)
+        cos, sin = np.cos(th), np.sin(th)
+        ck = c[None, :, None, :]
+        # robot position that puts detected corner k on map corner m, (T, K, M)
+        cx = self.map_corners[None, None, :, 0] - (cos * ck[..., 0] - sin * ck[..., 1])
+        cy = self.map_corners[None, None, :, 1] - (sin * ck[..., 0] + cos * ck[..., 1])
+        psi = th + phi[None, :, None]
+        ux = np.broadcast_to(np.cos(psi), cx.shape)
+        uy = np.broadcast_to(np.sin(psi), cx.shape)
+        sa_ = np.broadcast_to(sa[None, :, None], cx.shape)
+        sc_ = np.broadcast_to(sc[None, :, None], cx.shape)
+        tk = np.broadcast_to(np.arange(T)[:, None, None], cx.shape)
+        # window of cells around each centre
+        h = int(np.ceil(self.config.truncate * max(sa.max(), sc.max()) / grid.cell))
+        off = np.arange(-h, h + 1)
+        flat = lambda a: a.reshape(-1)[:, None, None]  # noqa: E731 - (pairs, 1, 1)
+        cx, cy, ux, uy, sa_, sc_, tk = map(flat, (cx, cy, ux, uy, sa_, sc_, tk))
+        ix0 = np.floor((cx - grid.x0) / grid.cell).astype(int)
+        iy0 = np.floor((cy - grid.y0) / grid.cell).astype(int)
+        ix = ix0 + off[None, None, :]  # (pairs, 1, W)
+        iy = iy0 + off[None, :, None]  # (pairs, W, 1)
+        ex = grid.x0 + (ix + 0.5) * grid.cell - cx
+        ey = grid.y0 + (iy + 0.5) * grid.cell - cy
+        ea = (ex * ux + ey * uy) / sa_
+        ec = (-ex * uy + ey * ux) / sc_
+        g = np.exp(-0.5 * (ea**2 + ec**2))
+        inside = (ix >= 0) & (ix < grid.nx) & (iy >= 0) & (iy < grid.ny)
+        idx = (tk * grid.ny + iy) * grid.nx + ix
+        idx, g = np.broadcast_arrays(idx, g)
+        inside = np.broadcast_to(inside, g.shape)
+        total = np.bincount(idx[inside], weights=g[inside], minlength=T * grid.ny * grid.nx)
+        out = self.config.floor + total / K
+        return out.reshape(grid.shape)
+
+    # -- candidates ---------------------------------------------------------
+    def candidates(self, reading, n, rng, heading=None) -> np.ndarray:
+        """Poses drawn from the sum of Gaussians: a random (detected, map)
+        corner pair, then a Gaussian offset along / across its beam.
+
+        Heading ``heading`` if given, else uniform. Uniform over the room if
+        the scan shows no corner.
+        """
+        n = check_count(n)
+        rng = as_generator(rng)
+        c = self.corners(reading)
+        th = rng.uniform(-np.pi, np.pi, n) if heading is None else np.full(n, finite_number(heading, "heading"))
+        if len(c) == 0 or len(self.map_corners) == 0:
+            return np.column_stack([rng.uniform(0, self.world.width, n), rng.uniform(0, self.world.height, n), th])
+        sa, sc, phi = self._sigmas(c)
+        k = rng.integers(0, len(c), n)
+        m = rng.integers(0, len(self.map_corners), n)
+        cos, sin = np.cos(th), np.sin(th)
+        x = self.map_corners[m, 0] - (cos * c[k, 0] - sin * c[k, 1])
+        y = self.map_corners[m, 1] - (sin * c[k, 0] + cos * c[k, 1])
+        a = rng.normal(0.0, 1.0, n) * sa[k]
+        b = rng.normal(0.0, 1.0, n) * sc[k]
+        psi = th + phi[k]
+        x = x + a * np.cos(psi) - b * np.sin(psi)
+        y = y + a * np.sin(psi) + b * np.cos(psi)
+        return np.column_stack([x, y, th])
