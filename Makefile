@@ -6,7 +6,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed
 PYTHON ?= python3
 
-.PHONY: demo test book clean-book install
+.PHONY: demo test book clean-book install assign
 
 install: $(STAMP)
 
@@ -25,6 +25,10 @@ test: $(STAMP)
 
 book: $(STAMP)
 	$(VENV)/bin/jupyter-book build book -W -n --keep-going
+
+# regenerate exercises/<nn>_<topic>/ from every solutions/<nn>_<topic>.ipynb (otter assign)
+assign: $(STAMP)
+	$(PY) -m msslam_teach.grading assign solutions exercises
 
 clean-book:
 	rm -rf book/_build
