@@ -1,0 +1,219 @@
+"""The sensor algorithms the FastSLAM filter owns (thesis §6.1, Fig. 6.1, §6.2).
+
+Every algorithm has the same small surface (thesis §6.1: "providing a weight
+estimate given a state estimate, and train its map"):
+
+``log_weight(reading, poses) -> (P,)``
+    log-likelihood of the reading at each particle's pose, NaN where the
+    sensor has no opinion;
+``update(reading, poses)``
+    train the sensor's map (a no-op for a known map);
+``resample(index)``
+    keep particles ``index``: per-particle state is copied by fancy
+    indexing, so no two particles ever share a map;
+``likelihood_grid(reading, grid, heading)`` and ``candidates(...)``
+    optional, for sensors with a map of the whole room (the probability map
+    used to recover a kidnapped robot, App. C.2).
+
+The IR algorithm (:class:`IRLandmarkSensor`) is the Rao-Blackwellized
+landmark filter of :mod:`msslam_teach.slam.landmarks`: it learns as it
+weighs (thesis §6.1.1, "training is done while calculating the weight"), so
+its :meth:`update` does nothing. The joist, light and compass algorithms
+wrap the sensor models of :mod:`msslam_teach.sensing` (a known joist model
+or a learned joist map, a known beacon, an absolute heading); their state
+is not per particle, so :meth:`resample` has nothing to copy.
+
+:data:`SENSOR_ALGORITHMS` maps a reading's sensor name to the factory that
+builds its algorithm; the filter creates them lazily, the first time a
+reading of that type arrives (App. C.2, "lazy initialization").
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from msslam_teach.io.types import RangeScan, Reading
+from msslam_teach.slam.landmarks import LandmarkConfig, LandmarkMaps, points_to_observations
+
+
+class SlamSensor:
+    """Base of the FastSLAM sensor algorithms (thesis Fig. 6.1, the abstract sensor)."""
+
+    name: str = ""
+    has_map: bool = False
+    """Whether :meth:`likelihood_grid` covers the whole room (known map)."""
+
+    def log_weight(self, reading: Reading, poses: np.ndarray) -> np.ndarray:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def weight(self, reading: Reading, poses: np.ndarray) -> np.ndarray:
+        """``exp`` of :meth:`log_weight` (NaN kept)."""
+        return np.exp(self.log_weight(reading, poses))
+
+    def update(self, reading: Reading, poses: np.ndarray) -> None:
+        """Train the sensor's map from ``reading`` at ``poses`` (nothing by default)."""
+
+    def resample(self, index: np.ndarray) -> None:
+        """Keep particles ``index`` (nothing per particle by default)."""
+
+    def stats(self) -> dict:
+        """What the last step saw, for the recorder and the kidnap detector."""
+        return {}
+
+
+class ModelSensor(SlamSensor):
+    """A sensor with a known map: its weights come from a :mod:`msslam_teach.sensing` model.
+
+    Parameters
+    ----------
+    model : SensorModel
+        Anything with ``log_weight(reading, poses)``; ``likelihood_grid`` and
+        ``candidates`` are passed through when it has them.
+    name : str
+        The reading's sensor name.
+    """
+
+    has_map = True
+
+    def __init__(self, model, name: str):
+        self.model = model
+        self.name = name
+
+    def log_weight(self, reading, poses):
+        return np.asarray(self.model.log_weight(reading, poses), dtype=float)
+
+    def likelihood_grid(self, reading, grid, heading=None):
+        return self.model.likelihood_grid(reading, grid, heading=heading)
+
+    def candidates(self, reading, n, rng, heading=None):
+        return self.model.candidates(reading, n, rng, heading=heading)
+
+
+class IRLandmarkSensor(SlamSensor):
+    """IR corners as Rao-Blackwellized landmarks (thesis §6.2.1, Alg. 2).
+
+    Each step: extract the corners of the scan (:func:`~msslam_teach.sensing.corners.extract_corners`),
+    turn them into range-bearing observations, and hand them to every
+    particle's landmark map (:meth:`LandmarkMaps.observe`), which weighs the
+    particle and updates its EKFs in one pass.
+
+    Parameters
+    ----------
+    particles : int
+    config : LandmarkConfig
+    corner_method : str
+        ``window`` (the thesis' sliding-window test) or ``split_merge``.
+    corner_options : dict, optional
+        Passed to ``extract_corners``.
+    """
+
+    def __init__(self, particles: int, config: LandmarkConfig | None = None, corner_method: str = "window", corner_options: dict | None = None):
+        self.name = "ir"
+        self.maps = LandmarkMaps(particles, config)
+        self.corner_method = corner_method
+        self.corner_options = dict(corner_options or {})
+        self.last = None
+        self.last_corners = np.zeros((0, 2))
+
+    @property
+    def config(self) -> LandmarkConfig:
+        return self.maps.config
+
+    def observations(self, reading: Reading) -> np.ndarray:
+        """Range-bearing ``(K, 2)`` of the corners in an IR reading."""
+        from msslam_teach.sensing.corners import extract_corners
+
+        scan = reading.data
+        if not isinstance(scan, RangeScan):
+            raise ValueError(f"an 'ir' reading must hold a RangeScan, got {type(scan).__name__}")
+        corners = extract_corners(scan, method=self.corner_method, **self.corner_options)
+        self.last_corners = corners
+        return points_to_observations(corners)
+
+    def log_weight(self, reading, poses):
+        z = self.observations(reading)
+        obs = self.maps.observe(poses, z, scan=reading.data)
+        self.last = obs
+        if len(z) == 0:
+            return np.full(len(poses), np.nan)
+        return obs.log_likelihood
+
+    def resample(self, index):
+        self.maps.resample(index)
+
+    def stats(self) -> dict:
+        if self.last is None:
+            return {}
+        o = self.last
+        return {"corners": int(len(self.last_corners)), "matched": o.matched, "new": o.new, "expected": o.expected, "missed": o.missed}
+
+
+class PointLandmarkSensor(IRLandmarkSensor):
+    """Range-bearing observations of point landmarks with known ids (the textbook setting).
+
+    The reading's data is a ``(K, 3)`` array ``[range, bearing, id]``; with
+    ``association="known"`` the ids are the correspondences of thesis Alg. 2,
+    otherwise they are ignored and the landmarks associated by distance.
+    """
+
+    def __init__(self, particles: int, config: LandmarkConfig | None = None, name: str = "landmarks"):
+        self.name = name
+        self.maps = LandmarkMaps(particles, config)
+        self.last = None
+        self.last_corners = np.zeros((0, 2))
+
+    def log_weight(self, reading, poses):
+        data = np.asarray(reading.data, dtype=float).reshape(-1, 3)
+        if not np.all(np.isfinite(data)):
+            raise ValueError("point-landmark observations must be finite [range, bearing, id] rows")
+        ids = data[:, 2].astype(np.intp) if self.config.association == "known" else None
+        obs = self.maps.observe(poses, data[:, :2], ids=ids)
+        self.last = obs
+        if len(data) == 0:
+            return np.full(len(poses), np.nan)
+        return obs.log_likelihood
+
+
+# -- factories -------------------------------------------------------------------
+def require_beacon(world):
+    """ValueError unless ``world`` has a light beacon (the light algorithm needs one)."""
+    if world.beacon is None:
+        raise ValueError(f"the light sensor needs a beacon, but map {world.name!r} has none (set 'beacon' in the map file, or leave light out of --sensors)")
+
+
+def make_ir(world, particles: int, options: dict) -> SlamSensor:
+    return IRLandmarkSensor(particles, options.get("landmarks"), options.get("corner_method", "window"), options.get("corner_options"))
+
+
+def make_joist(world, particles: int, options: dict) -> SlamSensor:
+    """The joist sensor with the known model, or with ``options["joist_map"]`` (a learned map with ``predict(xy)``)."""
+    from msslam_teach.sensing.joist import JoistModel
+
+    return ModelSensor(JoistModel(world, options.get("joist_config"), learned=options.get("joist_map")), "joist")
+
+
+def make_light(world, particles: int, options: dict) -> SlamSensor:
+    from msslam_teach.sensing.light import LightModel
+
+    require_beacon(world)
+    return ModelSensor(LightModel(world, **dict(options.get("light_options") or {})), "light")
+
+
+def make_compass(world, particles: int, options: dict) -> SlamSensor:
+    from msslam_teach.sensing.compass import CompassModel
+
+    return ModelSensor(CompassModel(world, **dict(options.get("compass_options") or {})), "compass")
+
+
+def make_landmarks(world, particles: int, options: dict) -> SlamSensor:
+    return PointLandmarkSensor(particles, options.get("landmarks"))
+
+
+SENSOR_ALGORITHMS = {
+    "ir": make_ir,
+    "joist": make_joist,
+    "light": make_light,
+    "compass": make_compass,
+    "landmarks": make_landmarks,
+}
+"""Reading sensor name → factory ``(world, particles, options) -> SlamSensor``."""
