@@ -12,6 +12,7 @@ import importlib
 
 METHODS: dict[str, str] = {
     "deadreckoning": "msslam_teach.experiments.baselines:make_deadreckoning",
+    "grid": "msslam_teach.localization.grid:make_grid_localizer",
     "slam": "msslam_teach.slam.fastslam:make_fastslam",
 }
 
