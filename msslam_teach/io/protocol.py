@@ -271,11 +271,10 @@ def parse_command(frame: Frame) -> Command:
 
 
 def encode_command(seq: int, name: str, *args) -> bytes:
-    """A command frame; float arguments are written with 4 decimals (DRIVE) or 5 (TURN)."""
+    """A command frame; float arguments are written with 6 decimals."""
     if name not in COMMANDS:
         raise ValueError(f"unknown command {name!r}; expected one of {', '.join(COMMANDS)}")
-    decimals = 5 if name == "TURN" else 4
-    fields = [format_number(a, decimals) if isinstance(a, (float, np.floating)) else str(a) for a in args]
+    fields = [format_number(a, 6) if isinstance(a, (float, np.floating)) else str(a) for a in args]
     return encode_frame(seq, name, *fields)
 
 
