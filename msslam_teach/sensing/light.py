@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from msslam_teach.sensing._config import bearing, fraction, positive
-from msslam_teach.sensing.base import SensorModel, as_generator, check_count, check_poses, finite_number
+from msslam_teach.sensing.base import SensorModel, as_generator, check_count, check_grid, check_poses, finite_number
 
 
 @dataclass(frozen=True)
@@ -102,6 +102,28 @@ class LightModel(SensorModel):
         g = np.exp(-0.5 * (t / width) ** 2)
         g = np.where((s >= 0) & (s <= cfg.max_range), g, 0.0)
         return cfg.floor + g
+
+    def likelihood_grid(self, reading, grid, heading=None) -> np.ndarray:
+        """The extruded Gaussian on ``grid``: the same formula as :meth:`weight`,
+        broadcast as ``(headings, 1, 1) x (1, ny, nx)`` instead of listing
+        every cell as a pose."""
+        grid = check_grid(grid)
+        self._check_heading(grid, heading)
+        beta = self.bearing(reading)
+        if self.world.beacon is None:
+            return np.full(grid.shape, np.nan)
+        cfg = self.config
+        thetas = np.array([float(heading)]) if grid.n_theta == 0 else grid.thetas
+        psi = (thetas + beta)[:, None, None]
+        ux, uy = np.cos(psi), np.sin(psi)
+        dx = (self.world.beacon[0] - grid.xs)[None, None, :]
+        dy = (self.world.beacon[1] - grid.ys)[None, :, None]
+        s = dx * ux + dy * uy
+        t = -dx * uy + dy * ux
+        width = cfg.width0 + np.maximum(s, 0.0) * np.tan(cfg.sigma)
+        g = np.exp(-0.5 * (t / width) ** 2)
+        g = np.where((s >= 0) & (s <= cfg.max_range), g, 0.0) + cfg.floor
+        return g.reshape(grid.shape)
 
     def candidates(self, reading, n, rng, heading=None) -> np.ndarray:
         """Poses drawn along the extruded Gaussian: a distance from the beacon,
