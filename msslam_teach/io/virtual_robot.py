@@ -240,7 +240,7 @@ class VirtualRobot:
     def _execute(self, cmd) -> None:
         self.executions[(cmd.seq, cmd.name)] += 1
         self.executed.append((cmd.seq, cmd.name))
-        self.last_seq = cmd.seq
+        previous_seq, self.last_seq = self.last_seq, cmd.seq
         name = cmd.name
         if name in ("DRIVE", "TURN") and self.time_scale > 0 and cmd.args[0] != 0:
             speed = self.drive_speed if name == "DRIVE" else self.turn_speed
@@ -259,7 +259,7 @@ class VirtualRobot:
             lines = [encode_frame(cmd.seq, "OK", "STOP")]
         elif name == "STATUS":
             uptime = int((self.clock() - self.t0) * 1000)
-            lines = [encode_frame(cmd.seq, "OK", "STATUS", str(int(self.motors_on)), str(self.deadman_ms), str(uptime), str(self.last_seq))]
+            lines = [encode_frame(cmd.seq, "OK", "STATUS", str(int(self.motors_on)), str(self.deadman_ms), str(uptime), str(previous_seq))]
         elif name == "CONFIG":
             key, value = cmd.args
             if key == "deadman":
