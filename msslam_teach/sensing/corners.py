@@ -42,10 +42,10 @@ def check_scan(scan) -> RangeScan:
         raise ValueError(f"IR scan range {i} is NaN; expected a distance in inches or inf (out of range)")
     if (r < 0).any():
         i = int(np.flatnonzero(r < 0)[0])
-        raise ValueError(f"IR scan range {i} is {r[i]!r}; expected a distance >= 0 in or inf")
+        raise ValueError(f"IR scan range {i} is {float(r[i])!r}; expected a distance >= 0 in or inf")
     if not np.all(np.isfinite(scan.angles)):
         i = int(np.flatnonzero(~np.isfinite(scan.angles))[0])
-        raise ValueError(f"IR scan beam angle {i} is {scan.angles[i]!r}; expected a finite angle in radians")
+        raise ValueError(f"IR scan beam angle {i} is {float(scan.angles[i])!r}; expected a finite angle in radians")
     return scan
 
 
