@@ -71,7 +71,9 @@ class FastSLAMConfig:
     landmarks : LandmarkConfig
         The IR landmark filter (§6.2.1).
     corner_method : str
-        IR corner extractor, ``window`` or ``split_merge``.
+        IR corner extractor, ``split_merge`` (default: on the built-in room
+        it finds more of the visible corners, more precisely, than the
+        sliding window) or ``window`` (the thesis' angle test).
     start_sigma_xy, start_sigma_theta : float
         Spread of the particles around the known start, in and rad.
     """
@@ -85,7 +87,7 @@ class FastSLAMConfig:
     estimate: str = "kmeans"
     motion: MotionNoise = field(default_factory=MotionNoise)
     landmarks: LandmarkConfig = field(default_factory=LandmarkConfig)
-    corner_method: str = "window"
+    corner_method: str = "split_merge"
     start_sigma_xy: float = 0.0
     start_sigma_theta: float = 0.0
 
@@ -293,15 +295,25 @@ class FastSLAM:
 def make_fastslam(world, start, sensors=(), rng=None, recorder=None, **options):
     """Factory for the method registry (``--method slam``).
 
-    Options are :class:`FastSLAMConfig` fields, plus ``sensor_options``.
+    Options are :class:`FastSLAMConfig` fields (or ``config=``), plus
+    ``sensor_options``, ``algorithms`` and ``hooks``: callables
+    ``hook(slam, control, scan)`` run every step after the weights are
+    computed and before resampling (the training recorder and the kidnap
+    monitor of :mod:`msslam_teach.slam.robustness` are hooks).
     ``sensors=()`` (no sensors) gives prediction only, the thesis' "no
     sensors" run.
     """
     sensor_options = options.pop("sensor_options", None)
     algorithms = options.pop("algorithms", None)
+    hooks = list(options.pop("hooks", None) or [])
     config = options.pop("config", None)
     if config is None:
         config = FastSLAMConfig(**options)
     elif options:
         raise ValueError(f"pass either config= or FastSLAMConfig fields, not both ({', '.join(sorted(options))})")
-    return FastSLAM(world, start, config, sensors=tuple(sensors), rng=rng, recorder=recorder, sensor_options=sensor_options, algorithms=algorithms)
+    slam = FastSLAM(world, start, config, sensors=tuple(sensors), rng=rng, recorder=recorder, sensor_options=sensor_options, algorithms=algorithms)
+    for hook in hooks:
+        if hasattr(hook, "attach"):
+            hook.attach(slam)
+        slam.hooks.append(hook)
+    return slam

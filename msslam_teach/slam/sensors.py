@@ -141,6 +141,48 @@ class IRLandmarkSensor(SlamSensor):
     def resample(self, index):
         self.maps.resample(index)
 
+    def likelihood_grid(self, reading, grid, heading=None, particle: int = 0) -> np.ndarray:
+        """The IR probability map of one particle's learned landmarks (thesis Alg. 4).
+
+        Like the known-map IR model of Ch. 5, but the map corners are the
+        landmarks particle ``particle`` has learned: every pair of a
+        detected corner ``c_k`` and a landmark ``m_l`` puts a 2-D Gaussian
+        (σ from the range and bearing noise at that range) on the robot
+        position ``m_l - R(heading) c_k``; the map is their sum over the
+        landmarks, averaged over the corners. NaN everywhere when the scan
+        has no corner or the particle has no landmark.
+
+        Parameters
+        ----------
+        reading : Reading
+            An ``ir`` reading.
+        grid : GridSpec
+            A 2-D grid (cells ``(ny, nx)``).
+        heading : float
+            The known heading, rad.
+        particle : int
+            Whose map to use.
+        """
+        if heading is None:
+            raise ValueError("IRLandmarkSensor.likelihood_grid needs the known heading (heading=...)")
+        if getattr(grid, "n_theta", 0):
+            raise ValueError("IRLandmarkSensor.likelihood_grid works on a 2-D grid (n_theta = 0)")
+        z = self.observations(reading)
+        marks = self.maps.landmarks(int(particle))
+        if len(z) == 0 or len(marks) == 0:
+            return np.full(grid.shape, np.nan)
+        cfg = self.config
+        c, s = np.cos(heading), np.sin(heading)
+        pts = np.column_stack([z[:, 0] * np.cos(z[:, 1]), z[:, 0] * np.sin(z[:, 1])])
+        offset = np.column_stack([c * pts[:, 0] - s * pts[:, 1], s * pts[:, 0] + c * pts[:, 1]])  # (K, 2)
+        centres = marks[None, :, :] - offset[:, None, :]  # (K, L, 2): where the robot would be
+        sigma = np.hypot(cfg.range_sigma, z[:, 0] * cfg.bearing_sigma)[:, None]  # (K, 1)
+        gx = grid.xs[None, None, None, :]
+        gy = grid.ys[None, None, :, None]
+        ex = np.exp(-0.5 * ((gx - centres[..., 0, None, None]) / sigma[..., None, None]) ** 2)  # (K, L, 1, nx)
+        ey = np.exp(-0.5 * ((gy - centres[..., 1, None, None]) / sigma[..., None, None]) ** 2)  # (K, L, ny, 1)
+        return np.einsum("klix,klyi->yx", ex, ey) / len(z)
+
     def stats(self) -> dict:
         if self.last is None:
             return {}
@@ -186,23 +228,27 @@ def make_ir(world, particles: int, options: dict) -> SlamSensor:
 
 
 def make_joist(world, particles: int, options: dict) -> SlamSensor:
-    """The joist sensor with the known model, or with ``options["joist_map"]`` (a learned map with ``predict(xy)``)."""
+    """The joist sensor with the known model (eq. 5.3), or with ``options["joist_map"]``:
+    a learned map with ``predict(xy)`` in [-1, 1] (thesis §6.3)."""
     from msslam_teach.sensing.joist import JoistModel
 
-    return ModelSensor(JoistModel(world, options.get("joist_config"), learned=options.get("joist_map")), "joist")
+    model = JoistModel.from_world(world, options.get("noise"), learned=options.get("joist_map"), **dict(options.get("joist") or {}))
+    return ModelSensor(model, "joist")
 
 
 def make_light(world, particles: int, options: dict) -> SlamSensor:
+    """The light bearing to the known beacon (§5.1.3.3); the map must have a beacon."""
     from msslam_teach.sensing.light import LightModel
 
     require_beacon(world)
-    return ModelSensor(LightModel(world, **dict(options.get("light_options") or {})), "light")
+    return ModelSensor(LightModel.from_world(world, options.get("noise"), **dict(options.get("light") or {})), "light")
 
 
 def make_compass(world, particles: int, options: dict) -> SlamSensor:
-    from msslam_teach.sensing.compass import CompassModel
+    """The absolute heading of the compass (App. C.2: magnetometer and gyro)."""
+    from msslam_teach.sensing.heading import CompassModel
 
-    return ModelSensor(CompassModel(world, **dict(options.get("compass_options") or {})), "compass")
+    return ModelSensor(CompassModel.from_world(world, options.get("noise"), **dict(options.get("compass") or {})), "compass")
 
 
 def make_landmarks(world, particles: int, options: dict) -> SlamSensor:
