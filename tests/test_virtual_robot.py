@@ -11,11 +11,16 @@ from msslam_teach.io import protocol as P
 from msslam_teach.io.virtual_robot import LinkFaults, VirtualRobot, VirtualRobotServer, corrupt_line
 
 
+def _our_threads():
+    # tqdm keeps one monitor thread per process by design; every other thread must be gone
+    return {t for t in threading.enumerate() if t.name != "tqdm_monitor"}
+
+
 @pytest.fixture(autouse=True)
 def no_leftover_threads():
-    before = threading.active_count()
+    before = _our_threads()
     yield
-    assert threading.active_count() == before
+    assert _our_threads() == before
 
 
 class FakeClock:

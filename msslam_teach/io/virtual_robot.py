@@ -126,6 +126,10 @@ class VirtualRobot:
         in/s, for the reported motion time.
     turn_speed : float
         rad/s, for the reported motion time.
+    boot_seconds : float
+        Like a board that resets when its port opens: for this long after
+        start the robot ignores every byte, and it first sends a line of
+        bootloader noise.
 
     Attributes
     ----------
@@ -138,7 +142,7 @@ class VirtualRobot:
     """
 
     def __init__(self, world="default", config: SimConfig | None = None, seed=0, faults: LinkFaults | None = None,
-                 name="virtual", time_scale=0.0, drive_speed=6.0, turn_speed=1.0, clock=time.monotonic):
+                 name="virtual", time_scale=0.0, drive_speed=6.0, turn_speed=1.0, boot_seconds=0.0, clock=time.monotonic):
         if isinstance(world, str):
             world = load_map(world)
         if not (isinstance(time_scale, (int, float)) and time_scale >= 0):
@@ -169,6 +173,10 @@ class VirtualRobot:
         self._overflow = False
         self._outbox = []  # (due_time, line)
         self.motors_on = False
+        if not (isinstance(boot_seconds, (int, float)) and 0 <= boot_seconds <= 30):
+            raise ValueError(f"boot_seconds must be 0..30, got {boot_seconds!r}")
+        self.boot_seconds = float(boot_seconds)
+        self._banner_sent = False
 
     # -- the link -------------------------------------------------------
     @property
@@ -194,6 +202,12 @@ class VirtualRobot:
         self.stats["frames_in"] += 1
         if self.disconnected:
             self.stats["ignored_disconnected"] += 1
+            return
+        if self.clock() - self.t0 < self.boot_seconds:
+            self.stats["ignored_booting"] += 1
+            if not self._banner_sent:  # the bootloader's noise, once the host is there to hear it
+                self._banner_sent = True
+                self._outbox.append((self.clock(), b"\x00\xf8boot 1.0\r\n"))
             return
         f = self.faults
         if f.drop and self._rng.random() < f.drop:
