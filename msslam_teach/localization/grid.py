@@ -79,6 +79,10 @@ class GridConfig:
         Smallest sideways spread of a step, in (heading error, cell size).
     truncate : float
         Motion kernels reach this many sigmas.
+    uniform_mix : float
+        Fraction of a uniform belief mixed into each prediction, in [0, 1):
+        the chance that the robot was carried off (a kidnapping, App. C).
+        0 by default; a little (1e-3) lets the filter recover.
     """
 
     cell: float = 1.0
@@ -95,6 +99,7 @@ class GridConfig:
     step_length: float = 5.0
     across_sigma: float = 0.4
     truncate: float = 4.0
+    uniform_mix: float = 0.0
 
     def __post_init__(self):
         if self.fusion not in RULES:
@@ -112,6 +117,11 @@ class GridConfig:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
                 raise ValueError(f"grid {name} must be a finite number >= 0, got {v!r}")
+        v = self.uniform_mix
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or not 0 <= v < 1:
+            raise ValueError(f"grid uniform_mix must be in [0, 1), got {v!r}")
+        if not isinstance(self.weights, dict):
+            raise ValueError(f"grid weights must be a dict {{sensor: weight}}, got {self.weights!r}")
         object.__setattr__(self, "weights", check_weights(self.weights, list(self.weights)))
 
 
@@ -304,6 +314,10 @@ class GridLocalizer:
     def predict(self, control: Control) -> None:
         self.heading = float(wrap_angle(self.heading + float(control.turn)))
         self.belief = predict_grid(self.belief, self.grid, control, self.heading, self.config)
+        mix = self.config.uniform_mix
+        if mix:
+            total = float(self.belief.sum())
+            self.belief = (1.0 - mix) * self.belief + mix * total / self.grid.size
 
     def update(self, scan: Scan, control: Control | None = None) -> None:
         maps = self.sensor_maps(scan)
