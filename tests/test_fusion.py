@@ -1,0 +1,122 @@
+"""Fusion rules (thesis Algs. 5, 6), dynamic weights and the arg-max estimates."""
+
+import numpy as np
+import pytest
+
+from msslam_teach.localization.fusion import (
+    argmax_estimate,
+    dynamic_weights,
+    fuse,
+    fuse_log,
+    joist_quality,
+    light_quality,
+    map_sharpness,
+    weighted_argmax_estimate,
+)
+from msslam_teach.sensing import GridSpec, JoistModel
+from msslam_teach.world.builtin import builtin_map
+
+A = np.array([[0.1, 0.9], [0.5, 0.0]])
+B = np.array([[0.2, 0.3], [0.7, 0.4]])
+
+
+def test_sum_weighted_product_mean_median():
+    np.testing.assert_allclose(fuse({"a": A, "b": B}, "sum"), A + B)
+    np.testing.assert_allclose(fuse({"a": A, "b": B}, "weighted", {"a": 2.0, "b": 0.5}), 2 * A + 0.5 * B)
+    prod = A * B
+    np.testing.assert_allclose(fuse({"a": A, "b": B}, "product"), prod / prod.max())
+    np.testing.assert_allclose(fuse({"a": A, "b": B}, "product", {"a": 2.0}), (A**2 * B) / (A**2 * B).max())
+    np.testing.assert_allclose(fuse({"a": A, "b": B}, "mean"), (A + B) / 2)
+    C = np.array([[1.0, 0.0], [0.0, 0.0]])
+    np.testing.assert_allclose(fuse({"a": A, "b": B, "c": C}, "median"), np.median(np.stack([A, B, C]), axis=0))
+
+
+def test_sum_and_product_disagree_when_one_sensor_is_wrong():
+    # two sensors put the robot at cell 1, a third (wrong, confident) at cell 3
+    good = np.array([0.05, 1.0, 0.05, 0.05])
+    wrong = np.array([0.0, 0.0, 0.0, 1.0])
+    s = fuse({"a": good, "b": good, "c": wrong}, "sum")
+    p = fuse({"a": good, "b": good, "c": wrong}, "product")
+    assert np.argmax(s) == 1  # the sum keeps the majority
+    assert np.argmax(p) == 3 and p[1] == 0.0  # the product lets one zero veto the truth
+    # when all sensors agree both rules pick the same cell
+    assert np.argmax(fuse({"a": good, "b": good}, "sum")) == np.argmax(fuse({"a": good, "b": good}, "product")) == 1
+
+
+def test_product_in_log_space_does_not_underflow():
+    tiny = np.full((3, 3), 1e-200)
+    tiny[1, 1] = 1e-180
+    m = fuse({f"s{i}": tiny for i in range(5)}, "product")  # 1e-1000 in plain floats
+    assert m[1, 1] == 1.0 and np.all(np.isfinite(m)) and m[0, 0] == pytest.approx(1e-100)
+    assert fuse_log({"a": tiny})[1, 1] == pytest.approx(np.log(1e-180))
+
+
+def test_nan_abstains():
+    nan = np.full((2, 2), np.nan)
+    np.testing.assert_allclose(fuse({"a": A, "b": nan}, "sum"), A)
+    np.testing.assert_allclose(fuse({"a": A, "b": nan}, "product"), A / A.max())
+    part = B.copy()
+    part[0, 0] = np.nan
+    out = fuse({"a": A, "b": part}, "sum")
+    assert out[0, 0] == pytest.approx(0.1) and out[1, 1] == pytest.approx(0.4)
+    np.testing.assert_array_equal(fuse({"b": nan}, "product"), np.ones((2, 2)))
+
+
+def test_bad_fusion_inputs_raise_naming_them():
+    with pytest.raises(ValueError, match="weight of sensor 'a' must be >= 0, got -0.5"):
+        fuse({"a": A, "b": B}, "weighted", {"a": -0.5})
+    with pytest.raises(ValueError, match="fusion rule 'max'"):
+        fuse({"a": A}, "max")
+    with pytest.raises(ValueError, match="map of sensor 'b' has shape"):
+        fuse({"a": A, "b": np.ones(3)}, "sum")
+    with pytest.raises(ValueError, match="map of sensor 'a' has zero cells"):
+        fuse({"a": np.zeros((0, 3))}, "sum")
+    with pytest.raises(ValueError, match="map of sensor 'a' has negative likelihoods"):
+        fuse({"a": -A}, "sum")
+
+
+def test_sharpness_and_dynamic_weights():
+    flat = np.ones((10, 10))
+    peak = np.zeros((10, 10))
+    peak[3, 4] = 1.0
+    assert map_sharpness(flat) == pytest.approx(0.0, abs=1e-12)
+    assert map_sharpness(peak) == pytest.approx(1.0)
+    half = np.zeros((10, 10))
+    half[:5] = 1.0
+    assert map_sharpness(half) == pytest.approx(1 - np.log(50) / np.log(100))
+    w = dynamic_weights({"ir": peak, "joist": half, "light": flat}, base={"ir": 1.0, "joist": 1.0, "light": 1.0}, quality={"ir": 0.5})
+    assert w["ir"] == pytest.approx(0.5) and w["light"] == pytest.approx(0.0, abs=1e-12) and 0 < w["joist"] < 0.5
+    with pytest.raises(ValueError, match="map quality of sensor 'ir' must be in"):
+        dynamic_weights({"ir": peak}, quality={"ir": 2.0})
+
+
+def test_map_quality():
+    world = builtin_map("default")
+    grid = GridSpec.for_world(world)
+    assert light_quality(world, 100.0, grid) > 0.9 and light_quality(world, 20.0, grid) < 0.15
+    assert joist_quality(JoistModel(world), grid) == 1.0
+
+    class Shifted:  # a learned map off by 8 in
+        def predict(self, xy):
+            return np.where(world.joists.is_joist(xy[:, 0], xy[:, 1] + 8.0), 1.0, -1.0)
+
+    q = joist_quality(JoistModel(world, learned=Shifted()), grid)
+    assert 0.7 < q < 0.85  # 2 of every 18 in wrongly joist, 2 wrongly not
+
+
+def test_estimates():
+    grid = GridSpec(nx=5, ny=4, cell=2.0, x0=10.0, y0=0.0)
+    m = np.zeros(grid.shape)
+    m[2, 3] = 1.0
+    m[2, 4] = 1.0
+    m[0, 0] = 0.9  # an outlier far away
+    np.testing.assert_allclose(argmax_estimate(m, grid), [10 + 3.5 * 2, 2.5 * 2])
+    np.testing.assert_allclose(weighted_argmax_estimate(m, grid, radius=1), [10 + 4 * 2, 5.0])
+    g3 = GridSpec(nx=5, ny=4, n_theta=4)
+    m3 = np.zeros(g3.shape)
+    m3[0, 1, 1] = 1.0  # heading -pi
+    m3[3, 1, 1] = 1.0  # heading pi/2
+    est = weighted_argmax_estimate(m3, g3, radius=1)
+    assert est[2] == pytest.approx(3 * np.pi / 4)  # circular mean of -pi and pi/2
+    with pytest.raises(ValueError, match="no cell with a positive value"):
+        argmax_estimate(np.zeros(grid.shape), grid)
