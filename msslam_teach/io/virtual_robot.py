@@ -126,6 +126,11 @@ class VirtualRobot:
         in/s, for the reported motion time.
     turn_speed : float
         rad/s, for the reported motion time.
+    turn_gain, drive_gain : float
+        The robot turns and drives this many times what it is told (a
+        floor that makes the wheels slip, a wrong wheel diameter); the gyro
+        and encoder measure what really happened (see
+        :class:`msslam_teach.lab.controllers.LabRobot`).
     boot_seconds : float
         Like a board that resets when its port opens: for this long after
         start the robot ignores every byte, and it first sends a line of
@@ -142,7 +147,8 @@ class VirtualRobot:
     """
 
     def __init__(self, world="default", config: SimConfig | None = None, seed=0, faults: LinkFaults | None = None,
-                 name="virtual", time_scale=0.0, drive_speed=6.0, turn_speed=1.0, boot_seconds=0.0, clock=time.monotonic):
+                 name="virtual", time_scale=0.0, drive_speed=6.0, turn_speed=1.0, boot_seconds=0.0, turn_gain=1.0, drive_gain=1.0,
+                 clock=time.monotonic):
         if isinstance(world, str):
             world = load_map(world)
         if not (isinstance(time_scale, (int, float)) and time_scale >= 0):
@@ -177,6 +183,11 @@ class VirtualRobot:
             raise ValueError(f"boot_seconds must be 0..30, got {boot_seconds!r}")
         self.boot_seconds = float(boot_seconds)
         self._banner_sent = False
+        for label, v in (("turn_gain", turn_gain), ("drive_gain", drive_gain)):
+            if not (isinstance(v, (int, float)) and 0.5 <= v <= 1.5):
+                raise ValueError(f"{label} must be 0.5..1.5, got {v!r}")
+        self.turn_gain = float(turn_gain)
+        self.drive_gain = float(drive_gain)
 
     # -- the link -------------------------------------------------------
     @property
@@ -294,7 +305,7 @@ class VirtualRobot:
         self._remember(cmd, lines)
 
     def _motion_reply(self, cmd, amount, sim_seconds) -> bytes:
-        actual = self.sim.drive(amount) if cmd.name == "DRIVE" else self.sim.turn(amount)
+        actual = self.sim.drive(amount * self.drive_gain) if cmd.name == "DRIVE" else self.sim.turn(amount * self.turn_gain)
         return encode_frame(cmd.seq, "OK", cmd.name, format_number(actual, 6), str(int(round(sim_seconds * 1000))))
 
     def _remember(self, cmd, lines) -> None:
