@@ -182,9 +182,9 @@ bool parse_integer(const char* s, uint8_t n, int32_t& out) {
     int32_t v = 0;
     for (; i < n; ++i) {
         if (!is_digit(s[i])) return false;
-        if (v < 1000000000L) v = v * 10 + (s[i] - '0');
+        // saturate at 1e9 before v * 10 could overflow
+        v = v < 100000000L ? v * 10 + (s[i] - '0') : 1000000000L;
     }
-    if (v > 1000000000L) v = 1000000000L;
     out = neg ? -v : v;
     return true;
 }
