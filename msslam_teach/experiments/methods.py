@@ -13,6 +13,7 @@ import importlib
 METHODS: dict[str, str] = {
     "deadreckoning": "msslam_teach.experiments.baselines:make_deadreckoning",
     "grid": "msslam_teach.localization.grid:make_grid_localizer",
+    "pf": "msslam_teach.localization.pf:make_pf",
     "slam": "msslam_teach.slam.fastslam:make_fastslam",
 }
 
