@@ -1,0 +1,6 @@
+# Chapters in numerical order; list only files that exist.
+format: jb-book
+root: intro
+chapters:
+  - file: 01_introduction
+  - file: 02_simulated_world
