@@ -126,6 +126,17 @@ def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: fl
     """
     if not np.isfinite(merge_distance) or merge_distance < 0:
         raise ValueError(f"merge_distance must be a finite number of inches >= 0, got {merge_distance!r}")
+    if merge_distance > 0:
+        # Shortcut, exact: every cluster centroid is an average of its members,
+        # so if all particles lie within r of the weighted mean, all centroids
+        # lie within 2r of each other; with 2r <= merge_distance every cluster
+        # merges into the winner and the answer is the weighted mean itself.
+        w = particles.weights()
+        mean = weighted_mean_pose(particles)
+        live = w > 0
+        r = np.sqrt(np.max((particles.x[live] - mean[0]) ** 2 + (particles.y[live] - mean[1]) ** 2))
+        if 2 * r <= merge_distance:
+            return mean
     labels, total = kmeans_clusters(particles, k, rng)
     best = int(np.argmax(total))
     members = labels == best
@@ -147,9 +158,10 @@ def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: fl
     ])
 
 
-MERGE_DISTANCE = 8.0
-"""Merge radius (in) of the ``kmeans_merged`` estimator: a little over the
-spread of a converged cloud on the default map."""
+MERGE_DISTANCE = 12.0
+"""Merge distance (in) of the ``kmeans_merged`` estimator: about twice the
+extent of a converged 100-particle cloud on the default map, well under the
+distance between two rival hypotheses (a joist period is 18 in)."""
 
 ESTIMATORS = {
     "best": best_particle,

@@ -75,7 +75,7 @@ class PFConfig:
         (Alg. 8, all particles on the integrated gyro heading).
     estimate : str
         ``kmeans_merged`` (default: the thesis' k-means, with clusters
-        closer than 8 in merged into the winner), ``kmeans`` (thesis as
+        closer than 12 in merged into the winner), ``kmeans`` (thesis as
         written, which reports a third of a unimodal cloud and so sits off
         its centre), ``weighted_mean``, ``mean`` or ``best``. Taken from
         the weighted cloud before resampling.
@@ -320,11 +320,16 @@ class ParticleFilter:
         if not per:
             return np.full(n, np.nan)
         if self.config.fusion == "product":
+            # Σ_s c_s log ℓ_s over the sensors with an opinion (fuse_log's rule,
+            # written out: this is the hot path)
+            ll = np.zeros(n)
             spoke = np.zeros(n, dtype=bool)
-            for w in per.values():
-                spoke |= ~np.isnan(w)
+            table = self.config.sensor_weights
             with np.errstate(divide="ignore"):
-                ll = fuse_log(per, self.config.sensor_weights)
+                for name, w in per.items():  # a handful of sensors
+                    ok = ~np.isnan(w)
+                    spoke |= ok
+                    ll += np.where(ok, table.get(name, 1.0) * np.log(np.where(ok, w, 1.0)), 0.0)
             return np.where(spoke, ll, np.nan)
         fused = self._fuse_values(per, n, self.config.fusion)
         with np.errstate(divide="ignore"):
