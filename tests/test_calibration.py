@@ -63,3 +63,21 @@ def test_short_rotations_and_bad_input_are_refused():
         fit_circle([0, 1], [0, 1])
     with pytest.raises(ValueError, match="finite"):
         gyro_bias([0.1, np.nan, 0.2])
+
+
+def test_calibration_figure_and_widget():
+    import matplotlib.pyplot as plt
+
+    from msslam_teach.viz.lab_panels import calibration_panel, plot_calibration
+
+    fig, axes, fit = plot_calibration(offset_x=20.0, offset_y=5.0, noise=0.5)
+    assert np.hypot(fit.cx - 20.0, fit.cy - 5.0) < 0.5
+    assert len(axes[1].lines) == 2
+    plt.close(fig)
+    _, _, short = plot_calibration(turn_degrees=90.0)
+    assert short is None
+    panel = calibration_panel()
+    sliders = {w.description: w for w in panel.children if hasattr(w, "description")}
+    assert all(not s.continuous_update for s in sliders.values())
+    sliders["offset_x"].value = -30.0  # re-draws through the plain function
+    plt.close("all")

@@ -180,3 +180,19 @@ def test_cli_drives_a_route_on_the_virtual_robot(world, tmp_path, capsys):
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert out["robot"] == "virtual" and out["steps"] == 6 and out["link"]["commands"] == 1 + 1 + 1 + 18
     assert len(read_log(log)[1]) == 6
+
+
+def test_link_figure_and_widget():
+    import matplotlib.pyplot as plt
+
+    from msslam_teach.viz.lab_panels import link_panel, plot_link_session
+
+    fig, axes, s = plot_link_session(drop=0.1, corrupt=0.1, steps=4, seed=2)
+    assert len(s["tries"]) == 12 and s["executions"] == 1 and s["tries"].max() > 1
+    assert s["truth"].shape == (4, 3) and np.abs(s["estimates"] - s["truth"]).max() < 5
+    plt.close(fig)
+    panel = link_panel(steps=2)
+    drop, corrupt = panel.children[0].children
+    assert not drop.continuous_update and not corrupt.continuous_update
+    drop.value = 0.2
+    plt.close("all")

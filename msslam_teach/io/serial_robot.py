@@ -128,6 +128,9 @@ class SerialRobot(RobotSource):
         (other seqs), ``busy``, ``error_replies``.
     round_trips : list of float
         Seconds from the first send of each command to its complete reply.
+    exchanges : list of dict
+        Every completed exchange of the session: ``seq``, ``cmd``, ``tries``
+        and ``rtt_ms`` (the handshake's PING first).
     name : str
         The robot's name from the PING handshake.
     """
@@ -157,6 +160,7 @@ class SerialRobot(RobotSource):
         self._buf = bytearray()
         self._pending = {}
         self._exchanges = []
+        self.exchanges = []
         self._log = None
         self._ser = _open_port(port_or_url, baudrate, exclusive)
         try:
@@ -241,7 +245,9 @@ class SerialRobot(RobotSource):
             if isinstance(result, tuple):
                 rtt = time.monotonic() - t_start
                 self.round_trips.append(rtt)
-                self._exchanges.append({"seq": seq, "cmd": name, "tries": attempt, "rtt_ms": round(rtt * 1000, 3)})
+                exchange = {"seq": seq, "cmd": name, "tries": attempt, "rtt_ms": round(rtt * 1000, 3)}
+                self._exchanges.append(exchange)
+                self.exchanges.append(exchange)
                 return result[0], result[1]
         raise NoReplyError(
             f"the robot on '{self.url}' did not answer {name} (seq {seq}) after {tries} tries of {self.timeout:g} s: "
