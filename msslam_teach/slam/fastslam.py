@@ -52,7 +52,10 @@ class FastSLAMConfig:
     particles : int
         Number of particles (thesis: 100, "a reasonable trade-off").
     fusion : str
-        ``sum`` (the thesis), ``mean``, ``median`` or ``product``.
+        ``product`` (default: Bayes' rule in log space), ``sum`` (the
+        thesis' choice), ``mean`` or ``median``. Over 20 seeds the product
+        beats the sum clearly on the thesis run (see the book's Table 6.1),
+        so it is the default; the sum is one argument away.
     sensor_weights : dict
         The central per-sensor weight table ``{sensor: c_s}``; missing
         sensors weigh 1.
@@ -79,7 +82,7 @@ class FastSLAMConfig:
     """
 
     particles: int = 100
-    fusion: str = "sum"
+    fusion: str = "product"
     sensor_weights: dict = field(default_factory=lambda: dict(THESIS_SENSOR_WEIGHTS))
     normalize: str = "max"
     resampling: ResamplingPolicy = field(default_factory=ResamplingPolicy)

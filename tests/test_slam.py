@@ -1,0 +1,194 @@
+"""The multi-sensor FastSLAM filter: architecture, fusion, resampling, bad input (thesis §6.1)."""
+
+import warnings
+
+import numpy as np
+import pytest
+
+from msslam_teach.experiments.metrics import position_errors
+from msslam_teach.experiments.simulate import simulate_run
+from msslam_teach.io.types import Control, RangeScan, Reading, Scan
+from msslam_teach.localization.particles import ResamplingPolicy
+from msslam_teach.sim import SimConfig, Simulator
+from msslam_teach.slam import FastSLAM, FastSLAMConfig, fuse_log_weights, fuse_weights, make_fastslam
+from msslam_teach.world import builtin_map, map_from_dict
+
+WORLD = builtin_map("default")
+
+
+def first_steps(n=12, seed=0, sensors=("ir", "joist", "light", "gyro", "encoder")):
+    sim = Simulator(WORLD, SimConfig(sensors=sensors), seed=seed)
+    out = []
+    for turn, drive in sim.planned_controls()[:n]:
+        t = sim.turn(turn)
+        d = sim.drive(drive)
+        out.append((Control(t, d, turn, drive), sim.scan(), sim.true_pose()))
+    return out
+
+
+# -- fusion -----------------------------------------------------------------------
+def test_fusion_rules_by_hand_with_abstentions():
+    w = {"ir": np.array([0.2, 0.8, np.nan]), "joist": np.array([1.0, 0.5, np.nan]), "light": np.array([np.nan, 0.4, np.nan])}
+    # normalize="none": the raw rules
+    np.testing.assert_allclose(fuse_weights(w, "sum", normalize="none")[:2], [1.2, 1.7])
+    np.testing.assert_allclose(fuse_weights(w, "mean", normalize="none")[:2], [0.6, 1.7 / 3])
+    np.testing.assert_allclose(fuse_weights(w, "median", normalize="none")[:2], [0.6, 0.5])
+    np.testing.assert_allclose(fuse_weights(w, "product", normalize="none")[:2], [0.2, 0.16])
+    # every sensor abstained on particle 3: no opinion, not zero
+    for rule in ("sum", "mean", "median", "product"):
+        assert np.isnan(fuse_weights(w, rule)[2])
+    # the central weight table scales a sensor (sum) or tempers it (product)
+    np.testing.assert_allclose(fuse_weights(w, "sum", {"ir": 2.0}, normalize="none")[:2], [1.4, 2.5])
+    np.testing.assert_allclose(fuse_weights(w, "product", {"ir": 2.0}, normalize="none")[:2], [0.04, 0.128])
+    # a weight of 0 in the table switches the sensor off
+    np.testing.assert_allclose(fuse_weights(w, "sum", {"joist": 0.0}, normalize="none")[:2], [0.2, 1.2])
+    # normalising by each sensor's best particle (thesis: "resolved by normalizing")
+    np.testing.assert_allclose(fuse_weights(w, "sum")[:2], [0.25 + 1.0, 1.0 + 0.5 + 1.0])
+
+
+def test_fusion_rejects_bad_tables():
+    with pytest.raises(ValueError, match="fusion rule"):
+        fuse_log_weights({"ir": np.zeros(2)}, "max")
+    with pytest.raises(ValueError, match="sensor weight for 'ir'"):
+        fuse_log_weights({"ir": np.zeros(2)}, "sum", {"ir": -1.0})
+    with pytest.raises(ValueError, match="negative weight"):
+        fuse_weights({"ir": np.array([-0.1, 1.0])})
+    with pytest.raises(ValueError, match="at least one sensor"):
+        fuse_log_weights({})
+
+
+def test_product_in_log_space_never_underflows():
+    lw = {"ir": np.array([-2000.0, -2001.0]), "light": np.array([-3000.0, -2990.0])}
+    out = fuse_log_weights(lw, "product")
+    assert np.all(np.isfinite(out)) and out[1] > out[0]
+
+
+# -- architecture -----------------------------------------------------------------
+def test_sensor_algorithms_are_created_lazily_from_the_readings():
+    slam = FastSLAM(WORLD, WORLD.start, FastSLAMConfig(particles=20), rng=0)
+    assert slam.sensors == {}
+    steps = first_steps(3, sensors=("joist", "gyro", "encoder"))
+    for control, scan, _ in steps:
+        slam.step(control, scan)
+    assert list(slam.sensors) == ["joist"]
+    # the IR algorithm appears with the first IR reading
+    control, scan, _ = first_steps(4)[3]
+    slam.step(control, scan)
+    assert set(slam.sensors) == {"joist", "ir", "light"}
+
+
+def test_the_sensor_list_alone_switches_sensors():
+    for sensors in [(), ("ir",), ("joist", "light")]:
+        slam = FastSLAM(WORLD, WORLD.start, FastSLAMConfig(particles=10), sensors=sensors, rng=1)
+        for control, scan, _ in first_steps(6):
+            slam.step(control, scan)
+        assert set(slam.sensors) == set(sensors)
+
+
+def test_unknown_sensor_is_reported_once_and_ignored():
+    slam = FastSLAM(WORLD, WORLD.start, FastSLAMConfig(particles=15), rng=2)
+    ref = FastSLAM(WORLD, WORLD.start, FastSLAMConfig(particles=15), rng=2)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        for control, scan, _ in first_steps(5):
+            slam.step(control, Scan(tuple(scan) + (Reading("sonar", 0.0, 42.0),)))
+            ref.step(control, scan)
+    sonar = [w for w in caught if "sonar" in str(w.message)]
+    assert len(sonar) == 1 and slam.ignored == ["sonar"] and len(slam.messages) == 1
+    # ignoring it changed nothing
+    np.testing.assert_array_equal(slam.estimate(), ref.estimate())
+    np.testing.assert_array_equal(slam.particles.poses, ref.particles.poses)
+
+
+def test_bad_inputs_give_clear_errors():
+    with pytest.raises(ValueError, match="particles must be a whole number >= 1"):
+        FastSLAMConfig(particles=0)
+    with pytest.raises(ValueError, match="fusion"):
+        FastSLAMConfig(fusion="vote")
+    no_beacon = WORLD.to_dict()
+    no_beacon["beacon"] = None
+    dark = map_from_dict(no_beacon)
+    with pytest.raises(ValueError, match="beacon"):
+        FastSLAM(dark, dark.start, sensors=("ir", "light"), rng=0)
+    with pytest.raises(ValueError, match="beacon"):
+        simulate_run(dark, ("light",), 0, "slam")
+    slam = FastSLAM(WORLD, WORLD.start, FastSLAMConfig(particles=5), rng=0)
+    angles = np.linspace(-1.5, 1.5, 50)
+    ranges = np.full(50, 40.0)
+    ranges[7] = np.nan
+    bad = Scan((Reading("ir", 0.0, RangeScan(angles, ranges, 100.0)),))
+    with pytest.raises(ValueError, match="NaN"):
+        slam.step(Control(0.0, 5.0), bad)
+    with pytest.raises(ValueError, match="rng"):
+        FastSLAM(WORLD, WORLD.start)
+
+
+def test_same_seed_same_run_and_different_seed_different_run():
+    a = simulate_run("default", ("ir", "joist"), 3, "slam", method_options={"particles": 30})
+    b = simulate_run("default", ("ir", "joist"), 3, "slam", method_options={"particles": 30})
+    c = simulate_run("default", ("ir", "joist"), 4, "slam", method_options={"particles": 30})
+    np.testing.assert_array_equal(a.estimates, b.estimates)
+    assert not np.array_equal(a.estimates, c.estimates)
+
+
+def test_resampling_every_k_steps_and_by_ess():
+    steps = first_steps(12)
+    every3 = FastSLAM(WORLD, WORLD.start, FastSLAMConfig(particles=30, resampling=ResamplingPolicy("interval", interval=3)), rng=0)
+    ess = FastSLAM(WORLD, WORLD.start, FastSLAMConfig(particles=30, resampling=ResamplingPolicy("ess", ess_fraction=0.3)), rng=0)
+    lowpass = FastSLAM(WORLD, WORLD.start, FastSLAMConfig(particles=30, resampling=ResamplingPolicy("interval", interval=4, memory=0.5)), rng=0)
+    for control, scan, _ in steps:
+        every3.step(control, scan)
+        ess.step(control, scan)
+        lowpass.step(control, scan)
+    assert every3.resample_steps == [3, 6, 9, 12]
+    assert lowpass.resample_steps == [4, 8, 12]
+    assert 0 < len(ess.resample_steps) < 12
+    # between resamplings the weights accumulate (eq. 5.4), so they are not all equal
+    control, scan, _ = first_steps(13)[12]
+    every3.step(control, scan)
+    assert np.ptp(every3.particles.log_w) > 0
+
+
+def test_resampling_copies_every_sensor_state_by_index():
+    slam = FastSLAM(WORLD, WORLD.start, FastSLAMConfig(particles=40), sensors=("ir",), rng=5)
+    for control, scan, _ in first_steps(12):
+        slam.step(control, scan)
+    maps = slam.sensors["ir"].maps
+    assert maps.counts().max() > 0
+    old_mean = maps.mean.copy()
+    slam.particles.log_w = np.linspace(0.0, -8.0, slam.particles.n)  # heavy particles get copies
+    idx = slam.resample()
+    np.testing.assert_array_equal(maps.mean, old_mean[idx])
+    # duplicates own separate memory: change one copy, the other stays
+    dup = np.flatnonzero(idx == np.bincount(idx).argmax())
+    assert dup.size >= 2
+    keep = maps.mean[dup[1]].copy()
+    maps.mean[dup[0]] += 50.0
+    np.testing.assert_array_equal(maps.mean[dup[1]], keep)
+    assert not np.shares_memory(maps.mean, old_mean)
+
+
+def test_no_sensors_is_prediction_only_and_spreads():
+    slam = make_fastslam(WORLD, WORLD.start, sensors=(), rng=np.random.default_rng(0))
+    spreads = []
+    for control, scan, _ in first_steps(10):
+        slam.step(control, scan)
+        spreads.append(slam.particles.xy.std(axis=0).max())
+    assert slam.sensors == {}
+    assert spreads[-1] > 2 * spreads[1]
+
+
+def test_all_sensors_track_the_route_better_than_none():
+    """One seed of the thesis run (a statistical version is `msslam-teach table 6.1`)."""
+    none = simulate_run("default", (), 0, "slam")
+    fused = simulate_run("default", ("ir", "joist", "light"), 0, "slam")
+    assert fused.metrics["mse"] < 10.0
+    assert fused.metrics["mse"] < 0.3 * none.metrics["mse"]
+    err = position_errors(fused.estimates, fused.truth)
+    assert err.max() < 9.0
+    # the IR map has found some of the room's corners
+    slam = fused.extras["algorithm"]
+    best = int(np.argmax(slam.particles.log_w))
+    marks = slam.sensors["ir"].maps.landmarks(best)
+    d = np.hypot(*(marks[:, None, :] - WORLD.corners[None]).transpose(2, 0, 1)).min(axis=1)
+    assert (d < 4.0).sum() >= 5
