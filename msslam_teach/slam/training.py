@@ -1,0 +1,251 @@
+"""Learning the joist map during SLAM (thesis §6.3, Figs. 6.10–6.13).
+
+The thesis' last experiment needs no prior joist map at all:
+
+1. run FastSLAM with the IR sensor only, and at every step store every
+   particle's pose and weight together with the joist reading, which is
+   recorded but not used (Fig. 6.10);
+2. draw the training set from those stored particles with probability
+   proportional to their weight (the thesis' roulette selection, 2,000
+   samples, Fig. 6.11) — here one library draw, ``Generator.choice(p=...)``;
+3. train the 1-D bin network of Ch. 4 on them (Fig. 6.12), the joist angle
+   found by line tracking along the estimated path where it follows a
+   joist (§4.3.4), or given;
+4. run the same simulation again with the IR sensor and the learned joist
+   map (Fig. 6.13).
+
+Every step's weights are normalised to sum 1 before the draw, so each step
+holds the same share of the training set and only the particles within a
+step compete (the thesis' draw over raw weights is the same when every
+step's weights sum alike).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from msslam_teach.experiments.metrics import trajectory_metrics
+from msslam_teach.experiments.runner import run as run_method
+from msslam_teach.sim.config import NoiseConfig, SimConfig
+from msslam_teach.sim.robot import Simulator
+from msslam_teach.slam.fastslam import FastSLAMConfig, make_fastslam
+from msslam_teach.world.builtin import load_map
+
+
+class ParticleLog:
+    """A FastSLAM hook that stores every particle's pose and weight with a reading (§6.3).
+
+    Parameters
+    ----------
+    sensor : str
+        The reading stored beside the particles (``joist``), used by the
+        filter or not.
+
+    Attributes
+    ----------
+    poses : list of (P, 3) arrays
+    weights : list of (P,) arrays
+        Normalised weights of the step (after this step's evidence, before
+        resampling).
+    readings : list of float
+        The sensor's reading at each stored step.
+    steps : list of int
+        0-based step numbers stored (steps without a reading are skipped).
+    """
+
+    def __init__(self, sensor: str = "joist"):
+        self.sensor = sensor
+        self.poses: list = []
+        self.weights: list = []
+        self.readings: list = []
+        self.steps: list = []
+
+    def __call__(self, slam, control, scan) -> None:
+        reading = scan.get(self.sensor)
+        if reading is None:
+            return
+        self.poses.append(slam.particles.poses)
+        self.weights.append(slam.particles.weights())
+        self.readings.append(float(reading.data))
+        self.steps.append(slam.steps - 1)
+
+    def __len__(self) -> int:
+        return len(self.steps)
+
+
+def draw_training_samples(log: ParticleLog, n: int, rng: np.random.Generator):
+    """Draw ``n`` (pose, reading) pairs with probability proportional to particle weight.
+
+    Parameters
+    ----------
+    log : ParticleLog
+    n : int
+        Training-set size (thesis: 2,000).
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    xy : (n, 2) array
+        Positions of the drawn particles.
+    readings : (n,) array
+        The joist reading of the step each came from.
+    steps : (n,) int array
+        The step of each sample.
+    """
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"number of training samples must be a whole number >= 1, got {n!r}")
+    if len(log) == 0:
+        raise ValueError(f"the particle log holds no step with a '{log.sensor}' reading to learn from")
+    poses = np.stack(log.poses)  # (T, P, 3)
+    w = np.stack(log.weights)  # (T, P)
+    T, P = w.shape
+    w = w / w.sum(axis=1, keepdims=True)
+    flat = rng.choice(T * P, size=int(n), p=(w / T).ravel())
+    t, p = np.divmod(flat, P)
+    return poses[t, p, :2].copy(), np.asarray(log.readings)[t], np.asarray(log.steps)[t]
+
+
+@dataclass
+class TrainingResult:
+    """Everything of §6.3 for one seed.
+
+    Attributes
+    ----------
+    ir_only : RunResult
+        The IR-only run that collected the data (Fig. 6.10).
+    samples : JoistSamples
+        The drawn training set (Fig. 6.11); ``true_xy`` is where the robot
+        really was at each sample's step.
+    joist_map : LearnedJoistMap
+        The trained 1-D bin network (Fig. 6.12a).
+    train : TrainResult
+        Its learning curve (Fig. 6.12b).
+    angle : float
+        Joist angle used by the 1-D encoding (rad).
+    angle_estimated : bool
+    with_map : RunResult
+        The rerun with IR and the learned map (Fig. 6.13).
+    metrics : dict
+        ``mse_ir_only``, ``mse_learned``, ``max_ir_only``, ``max_learned``,
+        ``map_accuracy`` (sign agreement with the true joist map over the
+        room), ``training_seconds``, ``epochs``.
+    """
+
+    ir_only: object
+    samples: object
+    joist_map: object
+    train: object
+    angle: float
+    angle_estimated: bool
+    with_map: object
+    metrics: dict = field(default_factory=dict)
+
+
+class RoomClippedMap:
+    """A learned joist map that answers for particles outside the room too.
+
+    The network's encodings reject positions outside the map they were
+    built for, but a particle may stray a little past a wall; this adapter
+    clamps positions to the room before asking the map (the map's edge
+    value is the best guess out there).
+    """
+
+    def __init__(self, joist_map, size):
+        self.joist_map = joist_map
+        self.high = np.nextafter(np.asarray(size, dtype=float), 0.0)
+
+    def predict(self, xy) -> np.ndarray:
+        return self.joist_map.predict(np.clip(np.asarray(xy, dtype=float), 0.0, self.high))
+
+
+def _slam_run(world, seed, sensors, config, noise, sensor_options=None, hooks=None):
+    """One simulated run where the robot carries ``ir`` and ``joist`` and the filter uses ``sensors``."""
+    sim = Simulator(world, SimConfig(sensors=("ir", "joist", "gyro", "encoder"), noise=noise), seed=seed)
+    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0].spawn(1)[0])
+    opts = dict(sensor_options or {})
+    opts.setdefault("noise", noise)
+    slam = make_fastslam(world, world.start.copy(), sensors=sensors, rng=rng, config=config, sensor_options=opts, hooks=hooks or [])
+    result = run_method(slam, sim)
+    result.extras["algorithm"] = slam
+    return result
+
+
+def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100, samples: int = 2000, angle: float | None = None,
+                              train_config=None, noise: NoiseConfig | None = None, fusion: str = "product", progress: bool = False) -> TrainingResult:
+    """The whole of thesis §6.3 for one seed: IR-only SLAM → roulette draw → 1-D bin network → rerun.
+
+    Parameters
+    ----------
+    seed : int
+        Seeds the simulation (both runs see the same noise), the draw and
+        the network.
+    map : str or WorldMap
+    particles : int
+    samples : int
+        Training-set size (thesis: 2,000).
+    angle : float, optional
+        Joist angle for the 1-D bin encoding (rad); by default estimated
+        by line tracking along the IR-only run's estimated path (§4.3.4).
+    train_config : TrainConfig, optional
+        Network training settings (``msslam_teach.learning``); seeded with
+        ``seed`` by default.
+    noise : NoiseConfig, optional
+    fusion : str
+        Fusion rule of the rerun.
+    progress : bool
+        tqdm bar while training.
+    """
+    from msslam_teach.learning import Bin1DEncoding, JoistSamples, TrainConfig, estimate_joist_angle, fit_joist_map
+
+    world = load_map(map)
+    noise = noise or NoiseConfig()
+    config = FastSLAMConfig(particles=particles, fusion=fusion)
+    log = ParticleLog("joist")
+    ir_only = _slam_run(world, seed, ("ir",), config, noise, hooks=[log])
+    draw_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(3)[2])
+    xy, readings, steps = draw_training_samples(log, samples, draw_rng)
+    xy = np.clip(xy, 0.0, np.nextafter(np.asarray(world.size), 0.0))
+    data = JoistSamples(xy=xy, true_xy=np.clip(ir_only.truth[steps, :2], 0.0, np.nextafter(np.asarray(world.size), 0.0)), readings=readings, size=world.size)
+    estimated = angle is None
+    if estimated:
+        path = np.clip(ir_only.estimates[np.asarray(log.steps), :2], 0.0, np.nextafter(np.asarray(world.size), 0.0))
+        angle, _info = estimate_joist_angle(path, np.asarray(log.readings))
+    encoding = Bin1DEncoding(world.size, angle=float(angle))
+    train_config = train_config or TrainConfig(seed=int(seed))
+    joist_map, train, _split = fit_joist_map(data, encoding, train_config, progress=progress)
+    with_map = _slam_run(world, seed, ("ir", "joist"), config, noise, sensor_options={"joist_map": RoomClippedMap(joist_map, world.size)})
+    from msslam_teach.learning.learned_map import grid_centres
+
+    centres, shape = grid_centres(world.size)
+    truth_map = world.joists.is_joist(centres[:, 0], centres[:, 1])
+    accuracy = float(np.mean((joist_map.predict(centres) > 0) == truth_map))
+    m0, m1 = trajectory_metrics(ir_only.estimates, ir_only.truth), trajectory_metrics(with_map.estimates, with_map.truth)
+    metrics = {
+        "mse_ir_only": m0["mse"],
+        "max_ir_only": m0["max_error"],
+        "mse_learned": m1["mse"],
+        "max_learned": m1["max_error"],
+        "map_accuracy": accuracy,
+        "angle": float(angle),
+        "training_seconds": float(train.seconds),
+        "epochs": int(train.epochs),
+    }
+    return TrainingResult(ir_only, data, joist_map, train, float(angle), estimated, with_map, metrics)
+
+
+@dataclass(frozen=True)
+class TrainingTask:
+    """Picklable ``seed -> metrics`` of :func:`train_joist_map_from_slam` for a sweep."""
+
+    map: str = "default"
+    particles: int = 100
+    samples: int = 2000
+    max_epochs: int = 1000
+
+    def __call__(self, seed: int) -> dict:
+        from msslam_teach.learning import TrainConfig
+
+        res = train_joist_map_from_slam(seed, self.map, self.particles, self.samples, train_config=TrainConfig(seed=int(seed), max_epochs=self.max_epochs, threads=1))
+        return dict(res.metrics)
