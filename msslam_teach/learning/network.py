@@ -1,0 +1,252 @@
+"""The joist network and its training (thesis §4.2, Fig. 4.2).
+
+A feed-forward network with one hidden layer of 50 tanh ("tan-sigmoid")
+units and one linear output, trained by backpropagation on the squared error
+between its output and the ±1 targets. The thesis trained with a learning
+rate and momentum and stopped when the validation error stopped improving,
+after at most 1,000 epochs (§4.3.1); :func:`train_network` does the same with
+SGD and momentum (Adam is an option for the book's comparison), keeps the
+weights of the best validation epoch, and returns the learning curve —
+training, validation and test error per epoch, as the thesis plots them.
+
+Training is deterministic for a given seed on the CPU: the weights are
+initialised and the mini-batches shuffled from one ``torch.Generator``
+seeded by the config, and no global random state is touched.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from dataclasses import asdict, dataclass
+
+import numpy as np
+import torch
+from torch import nn
+
+OPTIMIZERS = ("sgd", "adam")
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """How the joist network is trained (thesis §4.2, §4.3.1).
+
+    Parameters
+    ----------
+    hidden : int
+        Hidden tanh units (thesis: 50).
+    optimizer : str
+        ``sgd`` (SGD with momentum, the thesis' learning rule) or ``adam``.
+    learning_rate : float
+        Step size. The SGD default 0.05 with momentum 0.9 and batches of 32
+        is the fastest setting that stayed stable for all four encodings on
+        the chapter's maps; Adam uses 0.005 by default (see :meth:`lr`).
+    momentum : float
+        Momentum of SGD (ignored by Adam).
+    batch_size : int
+        Mini-batch size; samples are reshuffled every epoch.
+    max_epochs : int
+        Upper limit on epochs (thesis: 1,000).
+    patience : int
+        Stop when the validation error has not improved for this many
+        epochs; the weights of the best epoch are kept.
+    min_delta : float
+        An improvement smaller than this does not reset the patience.
+    seed : int
+        Seeds initialisation and shuffling.
+    threads : int or None
+        CPU threads for torch during training (None: at most 2; a network
+        this small gains nothing from more).
+    """
+
+    hidden: int = 50
+    optimizer: str = "sgd"
+    learning_rate: float | None = None
+    momentum: float = 0.9
+    batch_size: int = 64
+    max_epochs: int = 1000
+    patience: int = 200
+    min_delta: float = 1e-5
+    seed: int = 0
+    threads: int | None = None
+
+    def __post_init__(self):
+        def whole(name, low):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < low:
+                raise ValueError(f"train.{name} must be a whole number >= {low}, got {v!r}")
+
+        whole("hidden", 1)
+        whole("batch_size", 1)
+        whole("max_epochs", 1)
+        whole("patience", 1)
+        whole("seed", 0)
+        if self.threads is not None:
+            whole("threads", 1)
+        if self.optimizer not in OPTIMIZERS:
+            raise ValueError(f"train.optimizer must be one of {', '.join(OPTIMIZERS)}, got {self.optimizer!r}")
+        if self.learning_rate is not None and not (isinstance(self.learning_rate, (int, float)) and np.isfinite(self.learning_rate) and self.learning_rate > 0):
+            raise ValueError(f"train.learning_rate must be a number > 0, got {self.learning_rate!r}")
+        if not (isinstance(self.momentum, (int, float)) and 0 <= self.momentum < 1):
+            raise ValueError(f"train.momentum must be in [0, 1), got {self.momentum!r}")
+        if not (isinstance(self.min_delta, (int, float)) and np.isfinite(self.min_delta) and self.min_delta >= 0):
+            raise ValueError(f"train.min_delta must be a number >= 0, got {self.min_delta!r}")
+
+    @property
+    def lr(self) -> float:
+        """The learning rate in use: the given one, or 0.1 (SGD) / 0.01 (Adam)."""
+        if self.learning_rate is not None:
+            return float(self.learning_rate)
+        return 0.1 if self.optimizer == "sgd" else 0.01
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        d["learning_rate"] = self.lr
+        return d
+
+
+class JoistNet(nn.Module):
+    """``width`` inputs -> ``hidden`` tanh units -> 1 linear output (thesis Fig. 4.2)."""
+
+    def __init__(self, width: int, hidden: int = 50, generator: torch.Generator | None = None):
+        super().__init__()
+        self.hidden = nn.Linear(width, hidden)
+        self.out = nn.Linear(hidden, 1)
+        for layer in (self.hidden, self.out):
+            bound = 1.0 / np.sqrt(layer.in_features)
+            nn.init.uniform_(layer.weight, -bound, bound, generator=generator)
+            nn.init.uniform_(layer.bias, -bound, bound, generator=generator)
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.out(torch.tanh(self.hidden(x))).squeeze(-1)
+
+
+@dataclass
+class TrainResult:
+    """A trained network and how it got there.
+
+    Attributes
+    ----------
+    model : JoistNet
+        With the weights of the best validation epoch.
+    curve : (E, 3) array
+        Mean squared error on the training, validation and test sets after
+        each epoch (row 0 is the untrained network).
+    best_epoch : int
+        Epoch whose weights were kept.
+    epochs : int
+        Epochs run (early stopping may end before ``max_epochs``).
+    seconds : float
+        Wall-clock training time.
+    stopped_early : bool
+    """
+
+    model: JoistNet
+    curve: np.ndarray
+    best_epoch: int
+    epochs: int
+    seconds: float
+    stopped_early: bool
+
+
+def _tensors(name, X, t):
+    if not isinstance(X, torch.Tensor):
+        X = torch.as_tensor(np.asarray(X, dtype=np.float32))
+    t = torch.as_tensor(np.asarray(t, dtype=np.float32))
+    if X.ndim != 2 or len(X) == 0:
+        raise ValueError(f"{name} inputs must be a non-empty (N, width) array, got shape {tuple(X.shape)} (an empty data set cannot be learned)")
+    if t.shape != (len(X),):
+        raise ValueError(f"{name} targets must have shape ({len(X)},), got {tuple(t.shape)}")
+    if not torch.isfinite(t).all():
+        bad = int(torch.nonzero(~torch.isfinite(t))[0, 0])
+        raise ValueError(f"{name} target {bad} is {float(t[bad])!r}; targets must be finite (+1 joist, -1 none)")
+    if not torch.isfinite(X).all():
+        raise ValueError(f"{name} inputs contain values that are not finite")
+    return X.to(torch.float32), t
+
+
+def train_network(train, val, test=None, config: TrainConfig | None = None, progress: bool = False) -> TrainResult:
+    """Train a :class:`JoistNet` with early stopping (thesis §4.2, §4.3.1).
+
+    Parameters
+    ----------
+    train, val : (inputs, targets)
+        Encoded inputs ``(N, width)`` and targets ``(N,)`` (±1 scale) of the
+        training and validation sets. The validation error decides when to
+        stop and which weights to keep.
+    test : (inputs, targets) or None
+        Monitored only, as in the thesis' plots.
+    config : TrainConfig
+    progress : bool
+        Show a tqdm bar over epochs.
+
+    Returns
+    -------
+    TrainResult
+    """
+    config = config or TrainConfig()
+    Xtr, ttr = _tensors("training", *train)
+    Xva, tva = _tensors("validation", *val)
+    Xte, tte = _tensors("test", *test) if test is not None else (None, None)
+    width = Xtr.shape[1]
+    for name, X in (("validation", Xva), ("test", Xte)):
+        if X is not None and X.shape[1] != width:
+            raise ValueError(f"{name} inputs have width {X.shape[1]}, training inputs {width}")
+
+    threads = config.threads or 1
+    old_threads = torch.get_num_threads()
+    torch.set_num_threads(threads)
+    try:
+        return _train(Xtr, ttr, Xva, tva, Xte, tte, config, progress)
+    finally:
+        torch.set_num_threads(old_threads)
+
+
+def _train(Xtr, ttr, Xva, tva, Xte, tte, config, progress):
+    from tqdm.auto import tqdm
+
+    gen = torch.Generator().manual_seed(int(config.seed))
+    model = JoistNet(Xtr.shape[1], config.hidden, generator=gen)
+    if config.optimizer == "sgd":
+        opt = torch.optim.SGD(model.parameters(), lr=config.lr, momentum=config.momentum)
+    else:
+        opt = torch.optim.Adam(model.parameters(), lr=config.lr)
+    n = len(Xtr)
+    bs = min(config.batch_size, n)
+
+    def errors():
+        with torch.no_grad():
+            row = [float(torch.mean((model(Xtr) - ttr) ** 2)), float(torch.mean((model(Xva) - tva) ** 2))]
+            row.append(float(torch.mean((model(Xte) - tte) ** 2)) if Xte is not None else float("nan"))
+        return row
+
+    t0 = time.perf_counter()
+    curve = [errors()]
+    best_val, best_epoch = curve[0][1], 0
+    best_state = {k: v.clone() for k, v in model.state_dict().items()}
+    stopped = False
+    bar = tqdm(range(1, config.max_epochs + 1), desc="training", unit="epoch", disable=not progress, leave=False)
+    for epoch in bar:
+        perm = torch.randperm(n, generator=gen)
+        for start in range(0, n, bs):
+            idx = perm[start:start + bs]
+            opt.zero_grad(set_to_none=True)
+            loss = torch.mean((model(Xtr[idx]) - ttr[idx]) ** 2)
+            loss.backward()
+            opt.step()
+        row = errors()
+        curve.append(row)
+        if not np.isfinite(row[0]):
+            raise ValueError(f"training diverged at epoch {epoch} (error {row[0]!r}); lower train.learning_rate (now {config.lr:g})")
+        if row[1] < best_val - config.min_delta:
+            best_val, best_epoch = row[1], epoch
+            best_state = {k: v.clone() for k, v in model.state_dict().items()}
+        if progress:
+            bar.set_postfix(train=f"{row[0]:.3f}", val=f"{row[1]:.3f}", best=best_epoch)
+        if epoch - best_epoch >= config.patience:
+            stopped = True
+            break
+    bar.close()
+    model.load_state_dict(best_state)
+    model.eval()
+    return TrainResult(model, np.asarray(curve), best_epoch, len(curve) - 1, time.perf_counter() - t0, stopped)
