@@ -137,14 +137,23 @@ class ParticleSet:
         """Kish's effective sample size ``1 / Σ w²`` of the normalised weights."""
         return effective_sample_size(self.weights())
 
+    @classmethod
+    def _trusted(cls, x, y, theta, log_w) -> "ParticleSet":
+        """Wrap arrays already known to be valid (no checks: the hot path)."""
+        out = cls.__new__(cls)
+        out.x, out.y, out.theta, out.log_w = x, y, theta, log_w
+        return out
+
     def copy(self) -> "ParticleSet":
-        return ParticleSet(self.x.copy(), self.y.copy(), self.theta.copy(), self.log_w.copy())
+        return ParticleSet._trusted(self.x.copy(), self.y.copy(), self.theta.copy(), self.log_w.copy())
 
     def take(self, indices) -> "ParticleSet":
         """The particles at ``indices`` (fancy indexing, so every copy is its own
         array element) with equal weights: the outcome of resampling."""
         idx = np.asarray(indices, dtype=np.intp)
-        return ParticleSet(self.x[idx], self.y[idx], self.theta[idx], np.zeros(idx.size))
+        if idx.size == 0:
+            raise ValueError("take needs at least 1 index, got 0")
+        return ParticleSet._trusted(self.x[idx], self.y[idx], self.theta[idx], np.zeros(idx.size))
 
     def replace(self, mask, poses) -> None:
         """Overwrite the particles where ``mask`` is true with ``poses`` (``(k, 3)``),
