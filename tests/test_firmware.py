@@ -128,31 +128,49 @@ def test_fuzzing_the_frame_parser_finds_no_crash():
 # ---------------------------------------------------------------- firmware in the loop
 
 @pytest.fixture()
-def simavr(firmware_build):
-    """The simulated-plant firmware ELF in simavr; yields the pty path. Always stopped afterwards."""
+def bridge(firmware_build):
+    """Start the simulated-plant firmware ELF in simavr: ``start(*bridge_args) -> pty path``.
+
+    Every bridge started is stopped after the test, whatever happens; its
+    stderr (the simulated vs wall time, faults injected) is printed.
+    """
     need("simavr", {"cc": "gcc", "simavr": "simavr"}, SIMAVR_FILES)
     run_make("bridge")
-    proc = subprocess.Popen([str(BRIDGE), "-t", "300", str(SIM_ELF)], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True, cwd=str(FW))
-    try:
+    procs = []
+
+    def start(*args):
+        proc = subprocess.Popen([str(BRIDGE), "-t", "300", *args, str(SIM_ELF)], stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True, cwd=str(FW))
+        procs.append(proc)
         sel = selectors.DefaultSelector()
         sel.register(proc.stdout, selectors.EVENT_READ)
         line = proc.stdout.readline() if sel.select(timeout=20) else ""
         sel.close()
         assert line.startswith("pty /dev/"), f"bridge did not report its pty: {line!r} {proc.poll()}"
-        started = time.monotonic()
-        yield line.split()[1]
-        print(f"simavr session: {time.monotonic() - started:.2f} s")
+        return line.split()[1]
+
+    started = time.monotonic()
+    try:
+        yield start
     finally:
-        proc.terminate()
-        try:
-            _, err = proc.communicate(timeout=10)
-        except subprocess.TimeoutExpired:
-            proc.kill()
-            _, err = proc.communicate()
-        print(err.strip())
-    assert proc.returncode == 0, err
-    assert "real time" in err
+        errors = []
+        for proc in procs:
+            proc.terminate()
+            try:
+                _, err = proc.communicate(timeout=10)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                _, err = proc.communicate()
+            print(f"simavr session of {time.monotonic() - started:.2f} s:", err.strip())
+            if proc.returncode != 0 or "real time" not in err:
+                errors.append(err)
+    assert not errors, errors
+
+
+@pytest.fixture()
+def simavr(bridge):
+    """The pty of a firmware in simavr on a clean link."""
+    return bridge()
 
 
 def read_reply(port, seq, deadline_s=10.0):
@@ -250,3 +268,21 @@ def test_simavr_deadman_stops_the_motors_when_the_host_is_silent(simavr):
     assert status["deadman_ms"] == 400
     assert status["last_seq"] == 3000  # the handshake PING; before it the DRIVE 2000
     print(f"dead-man: DRIVE 100 stopped after {t_ms} ms at {distance} in; reply {waited:.3f} s after sending")
+
+
+def test_simavr_lossy_link_executes_every_command_exactly_once(bridge):
+    # 10 % of lines dropped and 10 % corrupted, in both directions
+    pty = bridge("-d", "0.1", "-c", "0.1", "-s", "11")
+    with SerialRobot(pty, timeout=1.0, retries=12, first_seq=40000, handshake_timeout=15.0) as robot:
+        before = robot.scan("compass").get("compass").data
+        turns = [robot.turn(0.5) for _ in range(8)]
+        drives = [robot.drive(2.0) for _ in range(4)]
+        after = robot.scan("compass").get("compass").data
+        stats = dict(robot.stats)
+    print(f"lossy link: {stats}")
+    assert turns == pytest.approx([0.5] * 8, abs=0.02)
+    assert drives == pytest.approx([2.0] * 4, abs=0.1)
+    # the magnetometer saw the robot turn by the sum of the replies: a TURN
+    # executed twice would add 0.5 rad, one never executed would lack it
+    assert abs(math.remainder(after - before - sum(turns), 2 * math.pi)) < 0.06
+    assert stats["retries"] + stats["bad_lines"] + stats["timeouts"] > 0  # the faults did happen

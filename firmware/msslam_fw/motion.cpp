@@ -18,11 +18,9 @@ void Gyro::add_stationary(int16_t raw) {
 }
 
 void Gyro::begin(uint32_t now_ms) {
+    // the bias window just pauses while the robot moves
     angle_ = 0.0f;
     last_ms_ = now_ms;
-    // a half-filled window mixes in readings from before the motion: drop it
-    sum_ = 0;
-    count_ = 0;
 }
 
 void Gyro::update(int16_t raw, uint32_t now_ms) {

@@ -53,7 +53,9 @@ class Gyro {
 public:
     // `rad_per_s_per_count`: sensitivity; positive counts = counter-clockwise.
     explicit Gyro(float rad_per_s_per_count);
-    // A reading taken while standing still; every 64 of them give a new bias.
+    // A reading taken while standing still (not moving, and not just
+    // stopped: the caller waits for the robot to settle); every 64 of them
+    // give a new bias, and until the first 64 their running mean is used.
     void add_stationary(int16_t raw);
     float bias() const { return bias_; }
     bool calibrated() const { return have_bias_; }

@@ -11,6 +11,7 @@ enum ScanPhase : uint8_t { PH_IR, PH_LIGHT_START, PH_LIGHT, PH_DONE };
 bool reached(uint32_t now, uint32_t when) { return (int32_t)(now - when) >= 0; }
 const uint16_t STILL_SAMPLE_MS = 10;  // gyro bias: one stationary reading every 10 ms
 const uint16_t JOIST_SAMPLE_MS = 20;  // joist detector: one charge-time reading every 20 ms
+const uint16_t SETTLE_MS = 200;       // after a motion the robot still rolls and rocks: no bias samples
 }  // namespace
 
 void PackedRanges::set(uint16_t i, int16_t tenths) {
@@ -248,6 +249,7 @@ void Robot::start_motion(const Command& c, uint32_t now) {
 
 void Robot::end_motion(uint32_t now) {
     set_motors(0, 0);
+    next_still_ms_ = now + SETTLE_MS;
     ReplyValues v = {CMD_TURN, 0, 0, 0, now - t_start_, gyro_.angle()};
     if (state_ == DRIVING) {
         v.cmd = CMD_DRIVE;

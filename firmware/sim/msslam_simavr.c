@@ -9,10 +9,15 @@
 // this folder). It does not use simavr's uart_pty part: it is a small bridge
 // of its own.
 //
-// usage: msslam-simavr [-m MCU] [-f HZ] [-t SECONDS] [-l LINK] FIRMWARE.elf
+// usage: msslam-simavr [-m MCU] [-f HZ] [-t SECONDS] [-l LINK]
+//                      [-d DROP] [-c CORRUPT] [-s SEED] FIRMWARE.elf
 //   prints "pty /dev/pts/N" on stdout once the port is ready; runs until
 //   SIGINT/SIGTERM/SIGHUP, the parent process exits, or -t seconds pass;
 //   prints the simulated and wall-clock time on stderr when it ends.
+//   -d and -c make the link unreliable, like Bluetooth at the edge of its
+//   range: each line (either direction) is dropped with probability DROP,
+//   or has one bit of one byte flipped with probability CORRUPT (seeded by
+//   SEED, so a run can be repeated).
 #define _GNU_SOURCE
 #include <errno.h>
 #include <fcntl.h>
@@ -33,6 +38,32 @@
 #include "sim_irq.h"
 
 static volatile sig_atomic_t stop_requested = 0;
+
+// ---- fault injection (off unless -d or -c is given)
+static double drop_p = 0.0, corrupt_p = 0.0;
+static uint64_t rng_state = 88172645463325252ull;
+static unsigned long n_dropped = 0, n_corrupted = 0;
+static double uniform(void) {  // xorshift64*, in [0, 1)
+    rng_state ^= rng_state >> 12;
+    rng_state ^= rng_state << 25;
+    rng_state ^= rng_state >> 27;
+    return (double)((rng_state * 2685821657736338717ull) >> 11) / 9007199254740992.0;
+}
+// Decide the fate of one complete line in `buf`: returns 0 to drop it,
+// else its length (possibly with one bit flipped, never the '\n').
+static size_t line_fate(uint8_t* buf, size_t len) {
+    double u = uniform();
+    if (u < drop_p) {
+        ++n_dropped;
+        return 0;
+    }
+    if (u < drop_p + corrupt_p && len > 1) {
+        size_t at = (size_t)(uniform() * (double)(len - 1));
+        buf[at] ^= (uint8_t)(1u << (unsigned)(uniform() * 7.0));  // bits 0..6 keep it ASCII-ish
+        ++n_corrupted;
+    }
+    return len;
+}
 static void on_signal(int sig) {
     (void)sig;
     stop_requested = 1;
@@ -45,11 +76,27 @@ static unsigned long out_dropped = 0;
 // the AVR's UART input FIFO is full
 static int uart_xoff = 0;
 
+static void queue_output(const uint8_t* data, size_t n) {
+    for (size_t i = 0; i < n; ++i) {
+        if (out_len < sizeof out_buf) out_buf[out_len++] = data[i];
+        else ++out_dropped;  // nobody reads the pty: like a UART with no listener
+    }
+}
+static uint8_t out_line[512];
+static size_t out_line_len = 0;
 static void on_uart_output(struct avr_irq_t* irq, uint32_t value, void* param) {
     (void)irq;
     (void)param;
-    if (out_len < sizeof out_buf) out_buf[out_len++] = (uint8_t)value;
-    else ++out_dropped;  // nobody reads the pty: like a UART with no listener
+    uint8_t b = (uint8_t)value;
+    if (drop_p <= 0.0 && corrupt_p <= 0.0) {
+        queue_output(&b, 1);
+        return;
+    }
+    out_line[out_line_len++] = b;
+    if (b == '\n' || out_line_len == sizeof out_line) {
+        queue_output(out_line, line_fate(out_line, out_line_len));
+        out_line_len = 0;
+    }
 }
 static void on_uart_xon(struct avr_irq_t* irq, uint32_t value, void* param) {
     (void)irq;
@@ -71,7 +118,8 @@ static uint64_t now_ns(void) {
 }
 
 static void usage(const char* argv0) {
-    fprintf(stderr, "usage: %s [-m MCU] [-f HZ] [-t SECONDS] [-l LINK] FIRMWARE.elf\n", argv0);
+    fprintf(stderr, "usage: %s [-m MCU] [-f HZ] [-t SECONDS] [-l LINK] [-d DROP] [-c CORRUPT] [-s SEED] FIRMWARE.elf\n",
+            argv0);
 }
 
 int main(int argc, char** argv) {
@@ -80,8 +128,11 @@ int main(int argc, char** argv) {
     double max_seconds = 0.0;
     const char* link_path = NULL;
     int opt;
-    while ((opt = getopt(argc, argv, "m:f:t:l:h")) != -1) {
+    while ((opt = getopt(argc, argv, "m:f:t:l:d:c:s:h")) != -1) {
         switch (opt) {
+            case 'd': drop_p = atof(optarg); break;
+            case 'c': corrupt_p = atof(optarg); break;
+            case 's': rng_state = strtoull(optarg, NULL, 10) * 2654435761ull + 1442695040888963407ull; break;
             case 'm': mcu = optarg; break;
             case 'f': freq = strtoul(optarg, NULL, 10); break;
             case 't': max_seconds = atof(optarg); break;
@@ -89,7 +140,7 @@ int main(int argc, char** argv) {
             default: usage(argv[0]); return 2;
         }
     }
-    if (optind != argc - 1 || freq == 0) {
+    if (optind != argc - 1 || freq == 0 || drop_p < 0 || corrupt_p < 0 || drop_p + corrupt_p > 1.0) {
         usage(argv[0]);
         return 2;
     }
@@ -181,6 +232,9 @@ int main(int argc, char** argv) {
     const uint64_t slice = freq / 1000u;
     uint8_t in_buf[256];
     size_t in_len = 0, in_pos = 0;
+    uint8_t in_line[512];  // host -> AVR line being collected when faults are on
+    size_t in_line_len = 0;
+    const int faults = drop_p > 0.0 || corrupt_p > 0.0;
     uint64_t start = now_ns();
     uint64_t first_cycle = avr->cycle;
     int status = 0;
@@ -205,9 +259,27 @@ int main(int argc, char** argv) {
         }
         // host -> AVR, no faster than the UART's FIFO takes it
         if (in_pos == in_len) {
-            ssize_t n = read(master, in_buf, sizeof in_buf);
-            in_pos = 0;
-            in_len = n > 0 ? (size_t)n : 0;
+            in_pos = in_len = 0;
+            if (!faults) {
+                ssize_t n = read(master, in_buf, sizeof in_buf);
+                if (n > 0) in_len = (size_t)n;
+            } else {
+                ssize_t n = read(master, in_line + in_line_len, sizeof in_line - in_line_len);
+                if (n > 0) in_line_len += (size_t)n;
+                // hand over complete lines (or 256-byte pieces of an endless one), each after its fate
+                size_t start = 0;
+                for (size_t i = 0; i < in_line_len; ++i) {
+                    size_t len = i + 1 - start;
+                    if (in_line[i] != '\n' && len < sizeof in_buf) continue;
+                    if (in_len + len > sizeof in_buf) break;  // no room now: the next slice
+                    size_t keep = line_fate(in_line + start, len);
+                    memcpy(in_buf + in_len, in_line + start, keep);
+                    in_len += keep;
+                    start = i + 1;
+                }
+                memmove(in_line, in_line + start, in_line_len - start);
+                in_line_len -= start;
+            }
         }
         while (in_pos < in_len && !uart_xoff) avr_raise_irq(irq_in, in_buf[in_pos++]);
 
@@ -228,6 +300,7 @@ finished:;
     double wall_s = (double)(now_ns() - start) * 1e-9;
     fprintf(stderr, "msslam-simavr: %s; %.3f s simulated in %.3f s of wall time (%.2fx real time)%s\n", why, sim_s,
             wall_s, wall_s > 0 ? sim_s / wall_s : 0.0, out_dropped ? "; output bytes dropped (no reader)" : "");
+    if (faults) fprintf(stderr, "msslam-simavr: faults injected: %lu lines dropped, %lu corrupted\n", n_dropped, n_corrupted);
     if (link_path) unlink(link_path);
     close(slave);
     close(master);

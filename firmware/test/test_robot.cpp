@@ -82,6 +82,25 @@ TEST(turn_reports_the_gyro_angle_with_its_bias_removed) {
     CHECK_NEAR(wrap_angle(b.plant.theta() - th0 + 1.5708f), 0.0, 0.05);
 }
 
+TEST(back_to_back_turns_right_after_power_up) {
+    // found in simavr: a gyro reading taken in the very tick a turn ended
+    // (the robot still rotating) poisoned the young bias estimate, and the
+    // next turn saw no rotation at all. Now the bias waits for the robot to settle.
+    Bench b(5, 40);
+    float th0 = b.plant.theta();
+    double sum = 0;
+    for (int i = 0; i < 4; ++i) {
+        auto f = fields(b.exchange(frame(25 + i, "TURN 0.5")).at(0));
+        double a = std::atof(f[2].c_str());
+        CHECK_NEAR(a, 0.5, 0.02);
+        CHECK(std::atoi(f[3].c_str()) < 400);  // not the stall timeout
+        sum += a;
+    }
+    CHECK_NEAR(wrap_angle(b.plant.theta() - th0 - (float)sum), 0.0, 0.03);
+    b.run_ms(1500);
+    CHECK_NEAR(b.robot.gyro_bias(), SimPlant::GYRO_ZERO + SimPlant::GYRO_BIAS, 0.5);
+}
+
 TEST(a_repeated_frame_is_answered_from_the_cache_and_not_executed_again) {
     Bench b;
     std::string drive = frame(30, "DRIVE 4");
