@@ -213,6 +213,8 @@ def grade(notebook, master) -> GradeResult:
     -------
     GradeResult
     """
+    if not Path(notebook).is_file():
+        raise ValueError(f"notebook to grade {str(notebook)!r} does not exist")
     with tempfile.TemporaryDirectory(prefix="otter-grade-") as tmp:
         zip_path, _ = build_autograder(master, tmp)
         return grade_with_autograder(notebook, zip_path)

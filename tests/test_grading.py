@@ -17,12 +17,15 @@ from __future__ import annotations
 
 import filecmp
 import json
+import shutil
 from pathlib import Path
 
 import nbformat
 import pytest
 
 from msslam_teach import grading
+
+pytestmark = pytest.mark.filterwarnings("ignore:The inplace keyword in DataFrame.drop")
 
 ROOT = Path(__file__).resolve().parents[1]
 MASTERS = sorted((ROOT / "solutions").glob("*.ipynb"))
@@ -126,3 +129,17 @@ def test_grade_partial_answer_scores_between(tmp_path, graded):
     assert got.questions["q1"] == (q1_possible, q1_possible)
     assert got.score == pytest.approx(q1_possible)
     assert got.score < got.possible
+
+
+def test_command_line_assign_and_errors(tmp_path, capsys):
+    """``python -m msslam_teach.grading assign`` (what ``make assign`` runs) reproduces exercises/."""
+    master = ROOT / "solutions" / "02_simulated_world.ipynb"
+    (tmp_path / "solutions").mkdir()
+    shutil.copy(master, tmp_path / "solutions" / master.name)
+    code = grading.main(["assign", str(tmp_path / "solutions"), str(tmp_path / "exercises"), "--no-run-tests"])
+    assert code == 0
+    out = tmp_path / "exercises" / master.stem / master.name
+    assert out.read_bytes() == (ROOT / "exercises" / master.stem / master.name).read_bytes()
+    assert grading.main(["assign", str(tmp_path / "empty"), str(tmp_path / "x")]) == 2
+    assert "no exercise masters" in capsys.readouterr().err
+    assert grading.main(["grade", str(tmp_path / "missing.ipynb"), str(master)]) == 2
