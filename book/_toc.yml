@@ -4,3 +4,5 @@ root: intro
 chapters:
   - file: 01_introduction
   - file: 02_simulated_world
+  - file: 03_bayes_filters
+  - file: 04_fusing_maps

@@ -140,18 +140,21 @@ def fuse_log(maps: dict, weights=None) -> np.ndarray:
 
 
 def map_sharpness(m: np.ndarray) -> float:
-    """How much a map says, in [0, 1]: ``1 - H(p) / log(N)`` for the map
-    normalized to a distribution ``p`` over its ``N`` cells.
+    """How much a map says, in [0, 1]: ``1 - H(p) / log(N)`` for the map,
+    less its smallest value, normalized to a distribution ``p`` over its
+    ``N`` cells.
 
-    A uniform map (no information) scores 0; a map concentrated on one cell
-    scores 1. NaN (no opinion) scores 0.
+    The constant part of a map (a model's floor) says nothing about where the
+    robot is, so it is removed first. A uniform map scores 0; a map
+    concentrated on one cell scores 1. NaN (no opinion) scores 0.
     """
     a = np.asarray(m, dtype=float)
     if a.size == 0:
         raise ValueError("a map of zero cells has no sharpness")
     if np.all(np.isnan(a)) or a.size == 1:
         return 0.0
-    a = np.where(np.isnan(a), 0.0, a)
+    a = np.where(np.isnan(a), np.nanmin(a), a)
+    a = a - a.min()
     total = a.sum()
     if total <= 0:
         return 0.0

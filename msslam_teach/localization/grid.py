@@ -305,10 +305,10 @@ class GridLocalizer:
         weights = dict(cfg.weights)
         if cfg.dynamic:
             weights = dynamic_weights(maps, base={k: weights.get(k, 1.0) for k in maps})
-        rule = cfg.fusion
+        maps = {k: m for k, m in maps.items() if not np.all(np.isnan(m))}
         if not maps:
-            return np.ones(self.grid.shape)
-        return fuse(maps, rule, weights)
+            return np.ones(self.grid.shape)  # no sensor has an opinion: a flat likelihood
+        return fuse(maps, cfg.fusion, weights)
 
     # -- step -----------------------------------------------------------------
     def predict(self, control: Control) -> None:
