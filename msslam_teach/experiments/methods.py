@@ -15,6 +15,7 @@ METHODS: dict[str, str] = {
     "grid": "msslam_teach.localization.grid:make_grid_localizer",
     "pf": "msslam_teach.localization.pf:make_pf",
     "slam": "msslam_teach.slam.fastslam:make_fastslam",
+    "ekf_slam": "msslam_teach.slam.ekf_slam:make_ekf_slam",
 }
 
 

@@ -72,8 +72,29 @@ def inv2(a: np.ndarray) -> np.ndarray:
 
 
 def matmul2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a @ b`` for stacks of 2 x 2 matrices (broadcasting leading axes)."""
-    return np.einsum("...ij,...jk->...ik", a, b)
+    """``a @ b`` for stacks of 2 x 2 matrices (broadcasting leading axes), written out."""
+    a00, a01, a10, a11 = a[..., 0, 0], a[..., 0, 1], a[..., 1, 0], a[..., 1, 1]
+    b00, b01, b10, b11 = b[..., 0, 0], b[..., 0, 1], b[..., 1, 0], b[..., 1, 1]
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[..., 0, 0] = a00 * b00 + a01 * b10
+    out[..., 0, 1] = a00 * b01 + a01 * b11
+    out[..., 1, 0] = a10 * b00 + a11 * b10
+    out[..., 1, 1] = a10 * b01 + a11 * b11
+    return out
+
+
+def matvec2(a: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``a @ v`` for stacks of 2 x 2 matrices and 2-vectors."""
+    out = np.empty(np.broadcast_shapes(a.shape[:-1], v.shape))
+    out[..., 0] = a[..., 0, 0] * v[..., 0] + a[..., 0, 1] * v[..., 1]
+    out[..., 1] = a[..., 1, 0] * v[..., 0] + a[..., 1, 1] * v[..., 1]
+    return out
+
+
+def quadratic2(v: np.ndarray, a: np.ndarray) -> np.ndarray:
+    """``v^T a v`` for stacks of 2-vectors and 2 x 2 matrices."""
+    v0, v1 = v[..., 0], v[..., 1]
+    return a[..., 0, 0] * v0 * v0 + (a[..., 0, 1] + a[..., 1, 0]) * v0 * v1 + a[..., 1, 1] * v1 * v1
 
 
 def transpose2(a: np.ndarray) -> np.ndarray:
@@ -373,7 +394,7 @@ class LandmarkMaps:
             Si = inv2(S)
             nu = z[None, :, None, :] - z_hat[:, None, :, :]  # (P, K, L, 2)
             nu[..., 1] = wrap_angle(nu[..., 1])
-            cost = np.einsum("pkli,plij,pklj->pkl", nu, Si, nu)
+            cost = quadratic2(nu, Si[:, None, :, :, :])
             match_lim, new_lim = cfg.gate, cfg.new_gate
         cost = np.where(self.valid[:, None, :], cost, np.inf)
         choice = cost.argmin(axis=2)  # (P, K)
@@ -468,7 +489,7 @@ class LandmarkMaps:
         Si = inv2(S)
         nu = z[None, :, :] - z_hat
         nu[..., 1] = wrap_angle(nu[..., 1])
-        d2 = np.einsum("pki,pkij,pkj->pk", nu, Si, nu)
+        d2 = quadratic2(nu, Si)
         ll = np.where(matched, -0.5 * d2, cfg.unexplained_log_likelihood).sum(axis=1)
         # a slot is "seen" this step if an observation matched it
         seen_now = np.zeros_like(self.valid)
@@ -484,7 +505,7 @@ class LandmarkMaps:
             Hm, Sm, sm, num = H[pp, kk], Si[pp, kk], sig[pp, kk], nu[pp, kk]
             gain = matmul2(matmul2(sm, transpose2(Hm)), Sm)  # (M, 2, 2)
             ll_ = match[pp, kk]
-            self.mean[pp, ll_] = mu[pp, kk] + np.einsum("mij,mj->mi", gain, num)
+            self.mean[pp, ll_] = mu[pp, kk] + matvec2(gain, num)
             ikh = np.eye(2) - matmul2(gain, Hm)
             new_cov = matmul2(ikh, sm)
             self.cov[pp, ll_] = 0.5 * (new_cov + transpose2(new_cov))
