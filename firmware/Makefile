@@ -35,14 +35,14 @@ all: firmware sim-firmware bridge size
 # arduino-mk compiles every source of the sketch folder; the two builds
 # differ only in the plant (real pins, or simulated for simavr).
 firmware: $(BOARD_ELF)
-$(BOARD_ELF): $(SKETCH)/msslam_fw.ino $(FW_SRCS) $(FW_HDRS) arduino.mk
+$(BOARD_ELF): $(SKETCH)/msslam_fw.ino $(FW_SRCS) $(FW_HDRS) $(SKETCH)/Makefile
 	@mkdir -p $(BUILD)
-	$(MAKE) -s -C $(SKETCH) -f ../arduino.mk OBJDIR=../$(BUILD)/uno >$(BUILD)/uno.log 2>&1 || { cat $(BUILD)/uno.log; exit 1; }
+	$(MAKE) -s -C $(SKETCH) OBJDIR=../$(BUILD)/uno >$(BUILD)/uno.log 2>&1 || { cat $(BUILD)/uno.log; exit 1; }
 
 sim-firmware: $(SIM_ELF)
-$(SIM_ELF): $(SKETCH)/msslam_fw.ino $(FW_SRCS) $(FW_HDRS) arduino.mk
+$(SIM_ELF): $(SKETCH)/msslam_fw.ino $(FW_SRCS) $(FW_HDRS) $(SKETCH)/Makefile
 	@mkdir -p $(BUILD)
-	$(MAKE) -s -C $(SKETCH) -f ../arduino.mk OBJDIR=../$(BUILD)/sim EXTRA_CPPFLAGS=-DMSSLAM_SIM_PLANT=1 >$(BUILD)/sim.log 2>&1 || { cat $(BUILD)/sim.log; exit 1; }
+	$(MAKE) -s -C $(SKETCH) OBJDIR=../$(BUILD)/sim EXTRA_CPPFLAGS=-DMSSLAM_SIM_PLANT=1 >$(BUILD)/sim.log 2>&1 || { cat $(BUILD)/sim.log; exit 1; }
 
 # Flash = .text + .data (the initial values of .data live in flash too);
 # RAM = .data + .bss, before the stack. Against the ATmega328P's 32 KB / 2 KB.
@@ -55,7 +55,7 @@ size: $(BOARD_ELF) $(SIM_ELF)
 	done
 
 upload: $(BOARD_ELF)
-	$(MAKE) -C $(SKETCH) -f ../arduino.mk OBJDIR=../$(BUILD)/uno PORT=$(PORT) upload
+	$(MAKE) -C $(SKETCH) OBJDIR=../$(BUILD)/uno PORT=$(PORT) upload
 
 # ------------------------------------------------------------------ host tests
 # The shared protocol vectors become a C++ header at build time.
