@@ -6,3 +6,5 @@ chapters:
   - file: 02_simulated_world
   - file: 03_bayes_filters
   - file: 04_fusing_maps
+  - file: 05_particle_filters
+  - file: a1_light_turns
