@@ -1,0 +1,1076 @@
+"""Figures and widget panels of the FastSLAM chapters (book chapters 7 and 8; thesis Ch. 6, App. C).
+
+Nothing here filters: every run goes through the library's
+:func:`msslam_teach.slam.experiments.run_experiment`, which drives
+:class:`~msslam_teach.slam.fastslam.FastSLAM` over the simulator. This
+module only adds what the book needs around it:
+
+* :class:`History`, a recorder that keeps every particle cloud and landmark
+  map the filter reports (and passes everything on to a second recorder, so
+  the movie mode still works);
+* :func:`run_slam`, one run with the book's knobs (sensors, fusion rule,
+  sensor weights, noise, particles, a failure, a kidnapping);
+* plain plotting functions (paths and errors as in thesis Figs. 6.4–6.9,
+  C.2, C.3; the result tables with confidence intervals; landmark maps
+  with their covariance ellipses; data association; fusion with NaN);
+* ipywidgets panels over those functions (``continuous_update=False``),
+  each with ``controls``, ``parameters()``, ``redraw()`` and ``redraws``
+  so tests can drive them.
+
+Units are inches and radians; poses ``[x, y, theta]``.
+"""
+
+from __future__ import annotations
+
+from collections import defaultdict
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from msslam_teach.experiments.metrics import heading_errors, position_errors
+from msslam_teach.viz.plots import plot_map
+from msslam_teach.world.builtin import load_map
+from msslam_teach.world.maps import map_from_dict
+
+SLAM_SENSORS = ("ir", "joist", "light")
+"""The sensors of thesis Table 6.1 (``ir`` is the thesis' distance sensor)."""
+
+SENSOR_COLORS = {"ir": "tab:red", "joist": "tab:brown", "light": "goldenrod", "compass": "tab:green"}
+
+
+# -- running -----------------------------------------------------------------------
+class History:
+    """A recorder that keeps everything, step by step (thesis §3.1.3, the ``out`` module).
+
+    It has the recorder's small surface (``add``, ``step``, ``finish``), so
+    the runner can feed it (``estimate``, ``true_pose``), and it is also a
+    FastSLAM hook (``attach``, ``__call__``): at the end of every step it
+    stores the filter's ``particles`` ``(P, 3)``, the heaviest particle's
+    ``landmarks`` ``(n, 2)`` (IR runs) and the fused ``log_weights`` ``(P,)``
+    in ``data[kind]``, one item per step.
+
+    Parameters
+    ----------
+    inner : Recorder, optional
+        Every ``add`` and ``step`` is passed on to it (e.g. a movie-mode
+        recorder); the per-step filter state is added to it too, so its
+        ``MapView`` can draw the particle cloud.
+    """
+
+    def __init__(self, inner=None):
+        self.inner = inner
+        self.data = defaultdict(list)
+        self.steps = 0
+        self.slam = None
+
+    # the FastSLAM hook side
+    def attach(self, slam) -> None:
+        self.slam = slam
+
+    def __call__(self, slam, control, scan) -> None:
+        self.slam = slam
+
+    # the recorder side
+    def add(self, kind: str, data) -> None:
+        self.data[kind].append(data.copy() if isinstance(data, np.ndarray) else data)
+        if self.inner is not None:
+            self.inner.add(kind, data)
+
+    def step(self) -> None:
+        slam = self.slam
+        if slam is not None:
+            self.add("particles", slam.particles.poses)
+            self.add("log_weights", slam.particles.log_w.copy())
+            ir = slam.sensors.get("ir")
+            maps = getattr(ir, "maps", None)
+            self.add("landmarks", maps.landmarks(int(np.argmax(slam.particles.log_w))) if maps is not None else np.zeros((0, 2)))
+        self.steps += 1
+        if self.inner is not None:
+            self.inner.step()
+
+    def finish(self):
+        if self.inner is not None:
+            return self.inner.finish()
+        return None
+
+
+@dataclass
+class BookRun:
+    """One FastSLAM run with everything the chapters plot.
+
+    Attributes
+    ----------
+    name : str
+        A label (``"ir+joist"``).
+    sensors : tuple of str
+    seed : int
+    metrics : dict
+        The library's metrics (``mse``, ``max_error``, and for failures and
+        kidnappings their extra keys).
+    estimates, truth : (T, 3) arrays
+    slam : FastSLAM
+        The filter after the run (its sensors, particles, landmark maps).
+    monitor : KidnapMonitor or None
+    particles : list of (P, 3) arrays
+        The particle cloud after every step.
+    landmarks : list of (n, 2) arrays
+        The heaviest particle's landmarks after every step (IR runs).
+    failures : dict
+    kidnap : tuple or None
+    world : WorldMap
+    """
+
+    name: str
+    sensors: tuple
+    seed: int
+    metrics: dict
+    estimates: np.ndarray
+    truth: np.ndarray
+    slam: object
+    monitor: object = None
+    particles: list = field(default_factory=list)
+    landmarks: list = field(default_factory=list)
+    failures: dict = field(default_factory=dict)
+    kidnap: tuple | None = None
+    world: object = None
+
+    @property
+    def errors(self) -> np.ndarray:
+        """Position error after each step, in ``(T,)``."""
+        return position_errors(self.estimates, self.truth)
+
+    @property
+    def heading_errors(self) -> np.ndarray:
+        """Absolute heading error after each step, rad ``(T,)``."""
+        return heading_errors(self.estimates, self.truth)
+
+
+def _sensor_tuple(sensors) -> tuple:
+    if isinstance(sensors, str):
+        sensors = () if sensors in ("", "none") else tuple(s.strip() for s in sensors.split(",") if s.strip())
+    out = tuple(sensors)
+    for s in out:
+        if s not in ("ir", "joist", "light", "compass"):
+            raise ValueError(f"unknown SLAM sensor {s!r}; expected some of ir, joist, light, compass")
+    if len(set(out)) != len(out):
+        raise ValueError(f"sensors lists a sensor twice: {out!r}")
+    return out
+
+
+def config_name(sensors) -> str:
+    """``("ir", "joist")`` → ``"ir+joist"``; ``()`` → ``"none"``."""
+    s = _sensor_tuple(sensors)
+    return "+".join(s) if s else "none"
+
+
+def run_slam(sensors=SLAM_SENSORS, seed: int = 0, particles: int = 100, fusion: str = "product", sensor_weights: dict | None = None,
+             ir_sigma: float = 1.0, encoder_sigma: float = 1.0, failures: dict | None = None, kidnap=None, kidnap_config=None,
+             map="default", recorder=None, name: str | None = None, **options) -> BookRun:
+    """Run the library's FastSLAM once on the simulated route and keep every step.
+
+    Parameters
+    ----------
+    sensors : sequence of str or str
+        Which sensors the filter uses (``"ir,joist"`` works too; ``()`` is
+        the thesis' "no sensors" run).
+    seed : int
+    particles : int
+        Number of particles (thesis: 100).
+    fusion : str
+        ``product`` (the library's default), ``sum`` (the thesis'),
+        ``mean`` or ``median``.
+    sensor_weights : dict, optional
+        The central weight table ``{sensor: c_s}`` (thesis §6.1.2).
+    ir_sigma, encoder_sigma : float
+        The simulator's IR range noise (in) and encoder noise per 5-in step
+        (in); the filter assumes the same (its motion noise, and its
+        landmark range σ is raised in proportion when ``ir_sigma > 1``).
+    failures : dict, optional
+        ``{sensor: (first_step, last_step or None)}`` (App. C.3.2).
+    kidnap : (step, route_step), optional
+        Carry the robot off before ``step`` (App. C.3.3); a
+        :class:`~msslam_teach.slam.robustness.KidnapMonitor` then runs.
+    kidnap_config : KidnapConfig, optional
+    map : str or WorldMap
+    recorder : Recorder, optional
+        Receives everything too (e.g. ``Recorder(mode="movie")``).
+    name : str, optional
+        Label; by default from the sensors.
+    options : dict
+        More :class:`~msslam_teach.slam.fastslam.FastSLAMConfig` fields.
+
+    Returns
+    -------
+    BookRun
+    """
+    from msslam_teach.localization.motion import MotionNoise
+    from msslam_teach.sim.config import NoiseConfig
+    from msslam_teach.slam.experiments import SlamExperiment, run_experiment
+    from msslam_teach.slam.landmarks import LandmarkConfig
+
+    sensors = _sensor_tuple(sensors)
+    noise = NoiseConfig(ir_sigma=float(ir_sigma), encoder_sigma=float(encoder_sigma))
+    opts = dict(options)
+    if float(encoder_sigma) != MotionNoise().encoder_sigma:
+        opts.setdefault("motion", MotionNoise(encoder_sigma=float(encoder_sigma)))
+    if float(ir_sigma) > 1.0:
+        base = LandmarkConfig()
+        opts.setdefault("landmarks", LandmarkConfig(range_sigma=base.range_sigma * float(ir_sigma)))
+    if sensor_weights is not None:
+        opts["sensor_weights"] = dict(sensor_weights)
+    label = name or config_name(sensors)
+    exp = SlamExperiment(label, label, sensors, failures=dict(failures or {}), kidnap=None if kidnap is None else tuple(kidnap))
+    world = load_map(map)
+    history = History(recorder)
+    hooks = list(opts.pop("hooks", None) or []) + [history]
+    run = run_experiment(exp, seed=int(seed), particles=particles, fusion=fusion, map=world, noise=noise, recorder=history,
+                         kidnap_config=kidnap_config, hooks=hooks, **opts)
+    return BookRun(label, sensors, int(seed), dict(run.metrics), run.estimates, run.truth, run.slam, run.monitor,
+                   list(history.data.get("particles", [])), list(history.data.get("landmarks", [])), dict(exp.failures), exp.kidnap, world)
+
+
+def run_configurations(configs=None, seed: int = 0, **kw) -> dict:
+    """One :func:`run_slam` per configuration of thesis Table 6.1, ``{name: BookRun}``.
+
+    Parameters
+    ----------
+    configs : sequence of SlamExperiment, optional
+        Default: the rows of Table 6.1 (``TABLES["6.1"]``).
+    """
+    from msslam_teach.slam.experiments import TABLES
+
+    rows = TABLES["6.1"] if configs is None else configs
+    return {e.name: run_slam(e.sensors, seed=seed, name=e.name, failures=dict(e.failures), **kw) for e in rows}
+
+
+# -- paths and errors (Figs. 6.4–6.9) ---------------------------------------------------
+def _axes(ax=None, figsize=(5, 4)):
+    if ax is None:
+        import matplotlib.pyplot as plt
+
+        _, ax = plt.subplots(figsize=figsize)
+    return ax
+
+
+def plot_error(run: BookRun, ax=None, heading: bool = True, shade=None, title: str | None = None):
+    """Position error (and heading error on a second axis) over the steps: panel (A) of Figs. 6.4–6.9.
+
+    Parameters
+    ----------
+    run : BookRun
+    heading : bool
+        Also draw the heading error in degrees, on a twin axis.
+    shade : (first, last) or list of them, optional
+        Step windows to shade (a failure, a leg of the route), 0-based.
+    """
+    ax = _axes(ax, (6, 3))
+    err = run.errors
+    steps = np.arange(err.size)
+    ax.plot(steps, err, color="tab:blue", lw=1.5, label="position error (in)")
+    for window in _windows(shade):
+        ax.axvspan(window[0] - 0.5, window[1] + 0.5, color="tab:red", alpha=0.12)
+    ax.set_xlabel("step")
+    ax.set_ylabel("position error (in)")
+    ax.set_xlim(-0.5, err.size - 0.5)
+    ax.set_ylim(0, max(1.0, float(err.max()) * 1.1))
+    ax.grid(alpha=0.3)
+    if heading:
+        tw = ax.twinx()
+        tw.plot(steps, np.degrees(run.heading_errors), color="tab:orange", lw=0.8, alpha=0.8)
+        tw.set_ylabel("heading error (deg)", color="tab:orange", fontsize=8)
+        tw.tick_params(axis="y", labelsize=7, colors="tab:orange")
+    m = run.metrics
+    ax.set_title(title if title is not None else f"{run.name}: MSE {m['mse']:.2f} in², max {m['max_error']:.2f} in", fontsize=9)
+    return ax
+
+
+def _windows(shade):
+    if shade is None:
+        return []
+    if len(shade) == 2 and not isinstance(shade[0], (tuple, list)):
+        return [tuple(shade)]
+    return [tuple(s) for s in shade]
+
+
+def plot_path(run: BookRun, ax=None, particles: bool = True, landmarks: bool = True, step: int | None = None, title: str | None = None):
+    """The true and estimated paths over the map: panel (B) of Figs. 6.4–6.9.
+
+    Parameters
+    ----------
+    run : BookRun
+    particles : bool
+        Draw the particle cloud at ``step`` (default: the last).
+    landmarks : bool
+        Draw the heaviest particle's IR landmarks at ``step`` (crosses).
+    step : int, optional
+        0-based step whose cloud and map to show; the paths are drawn up to it.
+    """
+    ax = _axes(ax, (4.5, 4.5))
+    world = run.world or load_map("default")
+    last = run.estimates.shape[0] - 1 if step is None else int(step)
+    if not 0 <= last < run.estimates.shape[0]:
+        raise ValueError(f"step {step!r} is outside the run's {run.estimates.shape[0]} steps")
+    plot_map(world, ax=ax, route=False)
+    t, e = run.truth[: last + 1], run.estimates[: last + 1]
+    if particles and len(run.particles) > last:
+        p = run.particles[last]
+        ax.plot(p[:, 0], p[:, 1], ".", color="tab:purple", ms=2, alpha=0.5, label="particles")
+    ax.plot(t[:, 0], t[:, 1], "-", color="tab:green", lw=2, label="truth")
+    ax.plot(e[:, 0], e[:, 1], "--", color="tab:blue", lw=1.5, label="estimate")
+    if landmarks and len(run.landmarks) > last and len(run.landmarks[last]):
+        lm = run.landmarks[last]
+        ax.plot(lm[:, 0], lm[:, 1], "x", color="black", ms=6, mew=1.5, label="landmarks")
+    ax.set_title(title if title is not None else run.name, fontsize=9)
+    return ax
+
+
+def plot_run(run: BookRun, title: str | None = None, shade=None):
+    """Error plot and path side by side (one thesis figure, panels A and B). Returns the figure."""
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(10, 3.8), gridspec_kw={"width_ratios": [1.5, 1]})
+    plot_error(run, ax=a, shade=shade)
+    plot_path(run, ax=b, title=title)
+    b.legend(loc="upper left", fontsize=6)
+    fig.tight_layout()
+    return fig
+
+
+def plot_configurations(runs: dict, thesis: dict | None = None):
+    """Every configuration's path and error, two panels each, three configurations a row (Figs. 6.4–6.9).
+
+    Parameters
+    ----------
+    runs : dict of name -> BookRun
+    thesis : dict, optional
+        ``{name: {"mse": .., "max_error": ..}}`` to quote in the titles.
+
+    Returns
+    -------
+    Figure
+    """
+    import matplotlib.pyplot as plt
+
+    names = list(runs)
+    if not names:
+        raise ValueError("plot_configurations needs at least one run")
+    rows = int(np.ceil(len(names) / 3))
+    fig, axes = plt.subplots(rows * 2, 3, figsize=(13, 7.2 * rows), gridspec_kw={"height_ratios": [1, 1.6] * rows}, squeeze=False)
+    for i, name in enumerate(names):
+        r, c = divmod(i, 3)
+        run = runs[name]
+        m = run.metrics
+        ref = (thesis or {}).get(name)
+        extra = f"\nthesis {ref['mse']:.2f} in², max {ref['max_error']:.2f}" if ref else ""
+        plot_error(run, ax=axes[2 * r, c], heading=False, title=f"{name}: MSE {m['mse']:.2f} in², max {m['max_error']:.2f} in{extra}")
+        plot_path(run, ax=axes[2 * r + 1, c], title="")
+    for j in range(len(names), rows * 3):
+        r, c = divmod(j, 3)
+        axes[2 * r, c].axis("off")
+        axes[2 * r + 1, c].axis("off")
+    axes[1, 0].legend(loc="upper left", fontsize=6)
+    fig.tight_layout()
+    return fig
+
+
+# -- result tables ------------------------------------------------------------------------
+def table_frame(result: dict, metrics=("mse", "max_error")):
+    """A pandas DataFrame of a :func:`~msslam_teach.slam.experiments.table` result.
+
+    One row per configuration: for each metric the mean, its 95%
+    confidence interval, the median over the seeds, and the thesis'
+    single-run figure.
+    """
+    import pandas as pd
+
+    records = []
+    for name, row in result["rows"].items():
+        rec = {"configuration": row["label"], "sensors": "+".join(row["sensors"]) or "none"}
+        for m in metrics:
+            s = row["summary"][m]
+            rec[f"{m} mean"] = s["mean"]
+            rec[f"{m} 95% CI"] = f"[{s['ci_low']:.2f}, {s['ci_high']:.2f}]"
+            rec[f"{m} median"] = s["median"]
+            rec[f"{m} thesis"] = row["thesis"].get(m, np.nan)
+        records.append(rec)
+    frame = pd.DataFrame.from_records(records).set_index("configuration")
+    return frame.round(2)
+
+
+def comparison_frame(result: dict):
+    """The paired differences of a table result as a DataFrame (``a - b``, negative: ``a`` better)."""
+    import pandas as pd
+
+    records = []
+    for d in result["comparisons"]:
+        records.append({"a": d["a"], "b": d["b"], "metric": d["metric"], "mean a - b": d["mean"],
+                        "95% CI": f"[{d['ci_low']:.2f}, {d['ci_high']:.2f}]", "p": d["p_value"], "b / a": d["ratio"]})
+    return pd.DataFrame.from_records(records).round(3)
+
+
+def plot_table(result: dict, metric: str = "mse", ax=None, log: bool = False):
+    """Each configuration's ``metric`` over the seeds: the seeds (dots), mean and 95% CI (bar), thesis (diamond).
+
+    Parameters
+    ----------
+    result : dict
+        From :func:`~msslam_teach.slam.experiments.table`.
+    metric : str
+        A metric every row summarizes (``mse``, ``max_error``,
+        ``mse_after`` ...).
+    log : bool
+        Logarithmic x axis.
+    """
+    ax = _axes(ax, (7, 3.5))
+    names = list(result["rows"])
+    for i, name in enumerate(names):
+        row = result["rows"][name]
+        if metric not in row["summary"]:
+            raise ValueError(f"metric {metric!r} is not in row {name!r}; it has {', '.join(row['summary'])}")
+        s = row["summary"][metric]
+        vals = np.asarray(row["values"][metric], dtype=float)
+        y = len(names) - 1 - i
+        jitter = np.linspace(-0.12, 0.12, vals.size) if vals.size > 1 else np.zeros(1)
+        ax.plot(vals, y + jitter, "o", color="tab:gray", ms=3, alpha=0.6)
+        ax.errorbar([s["mean"]], [y], xerr=[[s["mean"] - s["ci_low"]], [s["ci_high"] - s["mean"]]], fmt="s", color="tab:blue", capsize=4, ms=6,
+                    label="mean, 95% CI" if i == 0 else None)
+        if metric in row["thesis"]:
+            ax.plot([row["thesis"][metric]], [y], "D", color="tab:red", ms=7, mfc="none", mew=1.5, label="thesis (one run)" if i == 0 else None)
+    ax.set_yticks(range(len(names)), [result["rows"][n]["label"] for n in names][::-1], fontsize=8)
+    if log:
+        ax.set_xscale("log")
+    n = result["rows"][names[0]]["summary"][metric]["n"]
+    ax.set_xlabel(f"{metric} ({'in²' if metric.startswith('mse') else 'in'}) over {n} seeds")
+    ax.grid(alpha=0.3, axis="x")
+    ax.legend(loc="best", fontsize=7)
+    return ax
+
+
+# -- the IR landmark filter ------------------------------------------------------------
+def plot_landmarks(slam, ax=None, particle: int | None = None, sigma: float = 2.0, world=None, all_particles: bool = False):
+    """One particle's landmark map with ``sigma``-σ covariance ellipses, over the true corners.
+
+    Parameters
+    ----------
+    slam : FastSLAM
+        A filter that used the IR sensor.
+    particle : int, optional
+        Whose map (default: the heaviest particle).
+    sigma : float
+        Ellipse size in standard deviations.
+    all_particles : bool
+        Also draw every particle's landmark means (small dots): how much the
+        particles' maps differ.
+    """
+    from matplotlib.collections import EllipseCollection
+
+    ax = _axes(ax, (4.5, 4.5))
+    ir = slam.sensors.get("ir")
+    if ir is None or not hasattr(ir, "maps"):
+        raise ValueError("plot_landmarks needs a filter that used the IR landmark sensor")
+    maps = ir.maps
+    p = int(np.argmax(slam.particles.log_w)) if particle is None else int(particle)
+    if not 0 <= p < maps.particles:
+        raise ValueError(f"particle {particle!r} is outside 0..{maps.particles - 1}")
+    world = world or slam.world
+    plot_map(world, ax=ax, route=False, beacon=False)
+    if all_particles:
+        pts = maps.mean[maps.valid]
+        ax.plot(pts[:, 0], pts[:, 1], ".", color="tab:purple", ms=1.5, alpha=0.3, label="all particles' landmarks")
+    valid = maps.valid[p]
+    mean, cov = maps.mean[p][valid], maps.cov[p][valid]
+    if len(mean):
+        vals, vecs = np.linalg.eigh(cov)  # ascending
+        width = 2 * sigma * np.sqrt(np.maximum(vals[:, 1], 0))
+        height = 2 * sigma * np.sqrt(np.maximum(vals[:, 0], 0))
+        angle = np.degrees(np.arctan2(vecs[:, 1, 1], vecs[:, 0, 1]))
+        ax.add_collection(EllipseCollection(width, height, angle, units="xy", offsets=mean, offset_transform=ax.transData,
+                                            facecolors="none", edgecolors="tab:blue", linewidths=1.2))
+        ax.plot(mean[:, 0], mean[:, 1], "+", color="tab:blue", ms=8, label=f"particle {p}'s landmarks ({sigma:g}σ)")
+    ax.set_title(f"landmark map of particle {p}: {len(mean)} landmarks", fontsize=9)
+    ax.legend(loc="upper left", fontsize=6)
+    return ax
+
+
+def plot_association(maps, pose, z, ax=None, particle: int = 0):
+    """The thesis' two-threshold data association (§6.2.1) for one particle, drawn.
+
+    Each landmark of particle ``particle`` gets two circles, ``match_distance``
+    (solid) and ``new_distance`` (dashed); each observation (range-bearing
+    ``z (K, 2)`` seen from ``pose``) is drawn where it lands in the world,
+    coloured by what :meth:`LandmarkMaps.associate` decided: a match (green,
+    with a line to its landmark), a new landmark (red) or ignored (grey,
+    between the thresholds).
+
+    Returns
+    -------
+    ax, dict
+        The axes and ``{"match": (K,) slots or -1, "new": (K,) bool}``.
+    """
+    from msslam_teach.slam.landmarks import observation_to_world
+
+    ax = _axes(ax, (4.5, 4.5))
+    pose = np.asarray(pose, dtype=float)
+    z = np.asarray(z, dtype=float).reshape(-1, 2)
+    poses = np.repeat(pose[None, :], maps.particles, axis=0)
+    match, new = maps.associate(poses, z)
+    match, new = match[particle], new[particle]
+    cfg = maps.config
+    lm = maps.mean[particle][maps.valid[particle]]
+    t = np.linspace(0, 2 * np.pi, 100)
+    for m in lm:
+        ax.plot(m[0] + cfg.match_distance * np.cos(t), m[1] + cfg.match_distance * np.sin(t), "-", color="tab:green", lw=0.8)
+        ax.plot(m[0] + cfg.new_distance * np.cos(t), m[1] + cfg.new_distance * np.sin(t), "--", color="tab:red", lw=0.8)
+    if len(lm):
+        ax.plot(lm[:, 0], lm[:, 1], "k+", ms=10, mew=2, label="landmarks")
+    obs = observation_to_world(pose, z)
+    for k, o in enumerate(obs):
+        if match[k] >= 0:
+            target = maps.mean[particle, match[k]]
+            ax.plot([o[0], target[0]], [o[1], target[1]], "-", color="tab:green", lw=1)
+            ax.plot(*o, "o", color="tab:green", ms=6, label="match" if "match" not in ax.get_legend_handles_labels()[1] else None)
+        elif new[k]:
+            ax.plot(*o, "o", color="tab:red", ms=6, label="new landmark" if "new landmark" not in ax.get_legend_handles_labels()[1] else None)
+        else:
+            ax.plot(*o, "o", color="tab:gray", ms=6, label="ignored" if "ignored" not in ax.get_legend_handles_labels()[1] else None)
+        ax.plot([pose[0], o[0]], [pose[1], o[1]], ":", color="tab:gray", lw=0.6)
+    ax.plot(*pose[:2], "^", color="tab:blue", ms=9, label="robot")
+    ax.set_aspect("equal")
+    ax.set_title(f"match < {cfg.match_distance:g} in, new > {cfg.new_distance:g} in", fontsize=9)
+    ax.legend(loc="best", fontsize=6)
+    return ax, {"match": match.copy(), "new": new.copy()}
+
+
+def plot_landmark_counts(run: BookRun, ax=None):
+    """How many landmarks the heaviest particle holds after each step (landmark management, §6.2.1)."""
+    ax = _axes(ax, (6, 2.6))
+    counts = np.array([len(m) for m in run.landmarks])
+    ax.step(np.arange(counts.size), counts, where="mid", color="tab:blue")
+    world = run.world or load_map("default")
+    ax.axhline(len(world.corners), color="tab:red", ls="--", lw=1, label=f"corners in the room ({len(world.corners)})")
+    ax.set_xlabel("step")
+    ax.set_ylabel("landmarks")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="lower right", fontsize=7)
+    return ax
+
+
+# -- fusion with NaN (§6.1.2) -----------------------------------------------------------
+def plot_fusion(weights: dict, rule: str = "sum", sensor_weights: dict | None = None, normalize: str = "max", ax=None):
+    """Each sensor's weight per particle and the fused weight (``fuse_weights``), NaN shown as a gap.
+
+    Parameters
+    ----------
+    weights : dict of str -> (P,) array
+        Linear likelihoods per sensor, NaN for no opinion.
+    rule, sensor_weights, normalize
+        As for :func:`msslam_teach.slam.fusion.fuse_weights`.
+
+    Returns
+    -------
+    ax, (P,) array
+        The axes and the fused weights, scaled to sum to 1 over the
+        particles that have any opinion.
+    """
+    from msslam_teach.slam.fusion import fuse_weights
+
+    ax = _axes(ax, (7, 3))
+    fused = fuse_weights(weights, rule, sensor_weights, normalize)
+    names = list(weights)
+    P = len(fused)
+    x = np.arange(P)
+    width = 0.8 / (len(names) + 1)
+    for i, name in enumerate(names):
+        w = np.asarray(weights[name], dtype=float)
+        top = np.nanmax(w) if np.any(np.isfinite(w)) and np.nanmax(w) > 0 else 1.0
+        shown = w / top if normalize == "max" else w
+        ax.bar(x + i * width, np.nan_to_num(shown, nan=0.0), width, color=SENSOR_COLORS.get(name, f"C{i}"), label=name)
+        for j in np.flatnonzero(np.isnan(w)):
+            ax.text(x[j] + i * width, 0.02, "NaN", rotation=90, fontsize=6, ha="center", va="bottom")
+    total = np.nansum(fused)
+    share = fused / total if total > 0 else fused
+    ax.bar(x + len(names) * width, np.nan_to_num(share, nan=0.0) * max(1.0, len(names)), width, color="black", label=f"fused ({rule}), share × {max(1, len(names))}")
+    ax.set_xticks(x + 0.4 - width / 2, [f"p{j}" for j in range(P)], fontsize=7)
+    ax.set_ylabel("weight" + (" (each sensor / its max)" if normalize == "max" else ""))
+    ax.legend(loc="upper right", fontsize=6)
+    ax.set_title(f"fusion rule {rule!r}, weights {sensor_weights or 'all 1'}", fontsize=8)
+    return ax, share
+
+
+# -- robustness (App. C) ----------------------------------------------------------------------
+def plot_failure(runs: dict, fail_step: int, until: int | None = None):
+    """Thesis Fig. C.2: the paths and errors of runs whose distance sensor fails at ``fail_step``.
+
+    Parameters
+    ----------
+    runs : dict of label -> BookRun
+        E.g. ``{"all sensors": .., "distance only": ..}``.
+    fail_step : int
+        First step without the failed sensor (0-based).
+    until : int, optional
+        Last failed step (None: to the end of the run).
+
+    Returns
+    -------
+    Figure
+    """
+    import matplotlib.pyplot as plt
+
+    if not runs:
+        raise ValueError("plot_failure needs at least one run")
+    n = len(runs)
+    fig, axes = plt.subplots(2, n, figsize=(5.2 * n, 8), gridspec_kw={"height_ratios": [1.5, 1]}, squeeze=False)
+    for i, (label, run) in enumerate(runs.items()):
+        last = run.errors.size - 1 if until is None else int(until)
+        ax = axes[0, i]
+        plot_path(run, ax=ax, title=label)
+        f = min(fail_step, run.truth.shape[0] - 1)
+        ax.plot(*run.truth[f, :2], "X", color="tab:red", ms=11, mec="black", label="sensor fails")
+        ax.legend(loc="upper left", fontsize=6)
+        m = run.metrics
+        plot_error(run, ax=axes[1, i], heading=False, shade=(fail_step, last),
+                   title=f"MSE before {m['mse_before']:.2f}, after {m['mse_after']:.2f} in²" if "mse_after" in m else None)
+    fig.tight_layout()
+    return fig
+
+
+def plot_feature_ratio(ratios, threshold: float, detections=(), kidnap_step: int | None = None, ax=None):
+    """The missed / expected feature ratio per step with the detector's threshold (App. C.2).
+
+    Parameters
+    ----------
+    ratios : (T,) sequence of float
+        From ``KidnapMonitor.ratios`` (NaN where nothing was expected).
+    threshold : float
+    detections : sequence of int
+        Steps at which a kidnapping was declared.
+    kidnap_step : int, optional
+        When the robot really was carried off.
+    """
+    ax = _axes(ax, (6, 2.6))
+    r = np.asarray(ratios, dtype=float)
+    ax.plot(np.arange(r.size), r, ".-", color="tab:blue", lw=1, ms=3, label="missed / expected")
+    ax.axhline(threshold, color="tab:red", ls="--", lw=1, label=f"threshold {threshold:g}")
+    if kidnap_step is not None:
+        ax.axvline(kidnap_step, color="black", lw=1.5, label="kidnapped")
+    for j, d in enumerate(detections):
+        ax.axvline(d, color="tab:red", lw=2, alpha=0.6, label="detected" if j == 0 else None)
+    ax.set_ylim(-0.02, 1.02)
+    ax.set_xlabel("step")
+    ax.set_ylabel("feature ratio")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", fontsize=6)
+    return ax
+
+
+def plot_kidnap(run: BookRun):
+    """Thesis Fig. C.3: (A) the particles just after the kidnapping is detected; (B) the whole run; (C) the feature ratio.
+
+    Returns
+    -------
+    Figure
+    """
+    import matplotlib.pyplot as plt
+
+    if run.monitor is None or run.kidnap is None:
+        raise ValueError("plot_kidnap needs a run with a kidnapping (run_slam(..., kidnap=(step, route_step)))")
+    fig = plt.figure(figsize=(11, 7.5))
+    grid = fig.add_gridspec(2, 2, height_ratios=[1.6, 1])
+    a, b, c = fig.add_subplot(grid[0, 0]), fig.add_subplot(grid[0, 1]), fig.add_subplot(grid[1, :])
+    dets = list(run.monitor.detections)
+    k = run.kidnap[0]
+    after = [d for d in dets if d >= k]
+    show = after[0] if after else min(k, run.truth.shape[0] - 1)
+    plot_path(run, ax=a, step=show, title=f"(A) step {show}: " + ("particles re-drawn from the joist + light map" if after else "no detection"))
+    a.plot(*run.truth[k - 1, :2], "o", color="black", ms=7, mfc="none", mew=2, label="carried from")
+    a.plot(*run.truth[k, :2], "o", color="tab:red", ms=7, mfc="none", mew=2, label="carried to")
+    a.legend(loc="upper left", fontsize=6)
+    plot_path(run, ax=b, title=f"(B) end of route: MSE {run.metrics['mse']:.1f} in²")
+    plot_feature_ratio(run.monitor.ratios, run.monitor.config.threshold, dets, k, ax=c)
+    m = run.metrics
+    c.set_title(f"detected {m.get('steps_to_detect', float('nan')):g} steps after the kidnapping; "
+                f"re-converged (< 5 in) after {m.get('steps_to_converge', float('nan')):g}", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
+# -- following a joist (App. C.3.1) --------------------------------------------------------
+def shifted_joists(world="default", shift: float = 8.0):
+    """The same room with its joists moved ``shift`` inches across their direction (a control for joist following)."""
+    w = load_map(world)
+    d = w.to_dict()
+    d["joists"] = dict(d["joists"])
+    d["joists"]["offset"] = float(d["joists"]["offset"]) + float(shift)
+    d["name"] = f"{w.name} (joists shifted {shift:g} in)"
+    return map_from_dict(d)
+
+
+def track_errors(run: BookRun) -> np.ndarray:
+    """The position error split along and across the robot's true heading, ``(T, 2)`` in.
+
+    Column 0 is the along-track error (ahead positive), column 1 the
+    cross-track error (left positive). On a leg that runs along a joist the
+    joist sensor pins the cross-track error.
+    """
+    d = run.estimates[:, :2] - run.truth[:, :2]
+    th = run.truth[:, 2]
+    along = d[:, 0] * np.cos(th) + d[:, 1] * np.sin(th)
+    across = -d[:, 0] * np.sin(th) + d[:, 1] * np.cos(th)
+    return np.column_stack([along, across])
+
+
+def joist_leg(world, truth, tol: float = 0.75) -> np.ndarray:
+    """Which steps the robot drives along (on top of) a joist, ``(T,)`` bool.
+
+    A step counts when the true heading is parallel to the joists (within
+    0.1 rad) and the true position is over a joist widened by ``tol`` in.
+    """
+    world = load_map(world)
+    j = world.joists
+    truth = np.asarray(truth, dtype=float)
+    direction = np.pi / 2 - j.angle  # joists run along this heading (across = x sin a + y cos a)
+    parallel = np.abs(np.sin(truth[:, 2] - direction)) < 0.1
+    period = j.spacing + j.width
+    u = np.mod(truth[:, 0] * np.sin(j.angle) + truth[:, 1] * np.cos(j.angle) + j.offset, period)
+    on = (u < j.width + tol) | (u > period - tol)
+    return parallel & on
+
+
+def plot_joist_following(runs: dict, world="default", ax=None):
+    """|cross-track error| over the steps for several runs, with the steps along a joist shaded.
+
+    Parameters
+    ----------
+    runs : dict of label -> BookRun
+    world : the map whose joists define the shading (the first run's by default)
+    """
+    ax = _axes(ax, (7, 3))
+    first = next(iter(runs.values()))
+    on = joist_leg(first.world if first.world is not None else world, first.truth)
+    steps = np.arange(on.size)
+    for s in steps[on]:
+        ax.axvspan(s - 0.5, s + 0.5, color="#d9b38c", alpha=0.5, lw=0)
+    for i, (label, run) in enumerate(runs.items()):
+        ax.plot(np.arange(run.errors.size), np.abs(track_errors(run)[:, 1]), "-", lw=1.5, color=f"C{i}", label=label)
+    ax.set_xlabel("step (shaded: driving along a joist)")
+    ax.set_ylabel("|cross-track error| (in)")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="upper left", fontsize=7)
+    return ax
+
+
+# -- learning the joist map during SLAM (§6.3) -------------------------------------------------
+def book_run(result, name: str, world=None, sensors=()) -> BookRun:
+    """A :class:`BookRun` from a runner ``RunResult`` (no per-step clouds), e.g. the runs of §6.3."""
+    from msslam_teach.experiments.metrics import trajectory_metrics
+
+    if result.truth is None:
+        raise ValueError("book_run needs a run with the true poses (a simulated run)")
+    return BookRun(name, tuple(sensors), -1, trajectory_metrics(result.estimates, result.truth), result.estimates, result.truth,
+                   result.extras.get("algorithm"), world=load_map(world) if world is not None else None)
+
+
+def plot_training(result, world="default"):
+    """Thesis Figs. 6.10–6.13 for one :class:`~msslam_teach.slam.training.TrainingResult`.
+
+    (A) the IR-only run that collected the data, with the 2,000 positions
+    drawn in proportion to particle weight (Figs. 6.10, 6.11; filled: the
+    joist sensor read 1); (B) the learned joist map (Fig. 6.12a) over the
+    true joists; (C) the training curve (Fig. 6.12b); (D) the error of the
+    IR-only run and of the rerun with the learned map (Fig. 6.13).
+
+    Returns
+    -------
+    Figure
+    """
+    import matplotlib.pyplot as plt
+
+    world = load_map(world)
+    ir = book_run(result.ir_only, "IR only", world, ("ir",))
+    learned = book_run(result.with_map, "IR + learned joist map", world, ("ir", "joist"))
+    fig, axes = plt.subplots(2, 2, figsize=(11, 9.5))
+    a, b, c, d = axes.ravel()
+    plot_path(ir, ax=a, particles=False, landmarks=False, title="")
+    xy, z = result.samples.xy, np.asarray(result.samples.readings) > 0.5
+    a.plot(xy[~z, 0], xy[~z, 1], ".", color="tab:gray", ms=2, alpha=0.4, label="drawn, no joist")
+    a.plot(xy[z, 0], xy[z, 1], ".", color="tab:red", ms=3, label="drawn, joist read")
+    a.set_title(f"(A) IR-only run, MSE {ir.metrics['mse']:.2f} in², and {len(xy)} drawn samples", fontsize=9)
+    a.legend(loc="upper left", fontsize=6)
+    grid = result.joist_map.grid()
+    im = b.imshow(grid, origin="lower", extent=(0, world.width, 0, world.height), cmap="RdBu_r", vmin=-1, vmax=1)
+    xs, ys = np.meshgrid(np.linspace(0, world.width, 201), np.linspace(0, world.height, 201))
+    b.contour(xs, ys, world.joists.is_joist(xs, ys).astype(float), levels=[0.5], colors="black", linewidths=0.6)
+    fig.colorbar(im, ax=b, fraction=0.046, label="network output (+1 joist)")
+    b.set_title(f"(B) learned joist map; sign agrees with the truth on {result.metrics['map_accuracy']:.0%}", fontsize=9)
+    b.set_xlabel("x (in)")
+    b.set_ylabel("y (in)")
+    curve = np.asarray(result.train.curve)
+    for k, label in enumerate(("training", "validation", "test")):
+        c.plot(np.arange(curve.shape[0]), curve[:, k], label=label)
+    c.axvline(result.train.best_epoch, color="black", ls=":", lw=1, label=f"best epoch {result.train.best_epoch}")
+    c.set_yscale("log")
+    c.set_xlabel("epoch")
+    c.set_ylabel("mean squared error")
+    c.set_title(f"(C) training the 1-D bin network ({result.train.epochs} epochs, {result.train.seconds:.1f} s)", fontsize=9)
+    c.grid(alpha=0.3)
+    c.legend(fontsize=7)
+    d.plot(ir.errors, label=f"IR only: MSE {ir.metrics['mse']:.2f} in²")
+    d.plot(learned.errors, label=f"IR + learned joist map: MSE {learned.metrics['mse']:.2f} in²")
+    d.set_xlabel("step")
+    d.set_ylabel("position error (in)")
+    d.set_title("(D) rerun with the learned map (Fig. 6.13)", fontsize=9)
+    d.grid(alpha=0.3)
+    d.legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+# -- panels -------------------------------------------------------------------------------
+def _widgets():
+    import ipywidgets
+
+    return ipywidgets
+
+
+class _Panel(_widgets().VBox):
+    """An ``ipywidgets.VBox`` with ``controls``, an ``output``, and a redraw on every change."""
+
+    def _finish(self, rows):
+        self.output = _widgets().Output()
+        self.redraws = 0
+        self.figure = None
+        for widget in self.controls.values():
+            widget.observe(self._on_change, names="value")
+        super().__init__(list(rows) + [self.output])
+        self.redraw()
+
+    def _on_change(self, change) -> None:
+        self.redraw()
+
+    def draw(self, **params):  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def redraw(self) -> None:
+        """Draw with the current widget values into the output."""
+        import matplotlib.pyplot as plt
+        from IPython.display import display
+
+        fig = self.draw(**self.parameters())
+        self.redraws += 1
+        self.figure = fig
+        with self.output:
+            self.output.clear_output(wait=True)
+            display(fig)
+        plt.close(fig)
+
+
+def _slider_style():
+    w = _widgets()
+    return dict(continuous_update=False, style={"description_width": "9em"}, layout=w.Layout(width="24em"))
+
+
+def plot_slam(sensors=SLAM_SENSORS, fusion: str = "product", ir_weight: float = 1.0, joist_weight: float = 1.0, light_weight: float = 1.0,
+              ir_sigma: float = 1.0, encoder_sigma: float = 1.0, particles: int = 100, seed: int = 0):
+    """One FastSLAM run with the chapter's knobs, drawn as error plot and path.
+
+    Parameters
+    ----------
+    sensors : sequence of str
+    fusion : str
+        ``product``, ``sum``, ``mean``, ``median``.
+    ir_weight, joist_weight, light_weight : float
+        The central per-sensor weight table (thesis §6.1.2).
+    ir_sigma, encoder_sigma : float
+        Simulated (and assumed) IR and encoder noise, in.
+    particles : int
+    seed : int
+
+    Returns
+    -------
+    fig, BookRun
+    """
+    run = run_slam(sensors, seed=seed, particles=int(particles), fusion=fusion,
+                   sensor_weights={"ir": float(ir_weight), "joist": float(joist_weight), "light": float(light_weight)},
+                   ir_sigma=ir_sigma, encoder_sigma=encoder_sigma)
+    fig = plot_run(run, title=f"{run.name}, {fusion}, {int(particles)} particles, seed {seed}")
+    return fig, run
+
+
+class SlamPanel(_Panel):
+    """Widgets over :func:`plot_slam`: sensor toggles, fusion rule, sensor weights, noise, particles, seed."""
+
+    def __init__(self, sensors=SLAM_SENSORS, fusion="product", ir_weight=1.0, joist_weight=1.0, light_weight=1.0, ir_sigma=1.0,
+                 encoder_sigma=1.0, particles=100, seed=0):
+        w = _widgets()
+        from msslam_teach.slam.fusion import RULES
+
+        sensors = _sensor_tuple(sensors)
+        if fusion not in RULES:
+            raise ValueError(f"fusion must be one of {', '.join(RULES)}, got {fusion!r}")
+        s = _slider_style()
+        c = {name: w.Checkbox(value=name in sensors, description=name, indent=False, layout=w.Layout(width="7em")) for name in SLAM_SENSORS}
+        c["fusion"] = w.Dropdown(options=list(RULES), value=fusion, description="fusion rule", style=s["style"])
+        c["ir_weight"] = w.FloatSlider(value=ir_weight, min=0.0, max=3.0, step=0.1, description="IR weight", **s)
+        c["joist_weight"] = w.FloatSlider(value=joist_weight, min=0.0, max=3.0, step=0.1, description="joist weight", **s)
+        c["light_weight"] = w.FloatSlider(value=light_weight, min=0.0, max=3.0, step=0.1, description="light weight", **s)
+        c["ir_sigma"] = w.FloatSlider(value=ir_sigma, min=0.2, max=5.0, step=0.1, description="IR σ (in)", **s)
+        c["encoder_sigma"] = w.FloatSlider(value=encoder_sigma, min=0.1, max=3.0, step=0.1, description="encoder σ (in/step)", **s)
+        c["particles"] = w.IntSlider(value=particles, min=10, max=400, step=10, description="particles", **s)
+        c["seed"] = w.IntSlider(value=seed, min=0, max=30, description="seed", **s)
+        self.controls = c
+        self.run = None
+        left = w.VBox([w.HBox([c[n] for n in SLAM_SENSORS]), c["fusion"], c["ir_weight"], c["joist_weight"], c["light_weight"]])
+        right = w.VBox([c["ir_sigma"], c["encoder_sigma"], c["particles"], c["seed"]])
+        self._finish([w.HBox([left, right])])
+
+    def parameters(self) -> dict:
+        """The keyword arguments of :func:`plot_slam` the widgets hold now."""
+        c = self.controls
+        return {"sensors": tuple(n for n in SLAM_SENSORS if c[n].value), "fusion": c["fusion"].value, "ir_weight": c["ir_weight"].value,
+                "joist_weight": c["joist_weight"].value, "light_weight": c["light_weight"].value, "ir_sigma": c["ir_sigma"].value,
+                "encoder_sigma": c["encoder_sigma"].value, "particles": c["particles"].value, "seed": c["seed"].value}
+
+    def draw(self, **params):
+        fig, self.run = plot_slam(**params)
+        return fig
+
+
+def slam_panel(**kw) -> SlamPanel:
+    """The FastSLAM panel of chapter 7 (see :class:`SlamPanel`)."""
+    return SlamPanel(**kw)
+
+
+def example_weights(particles: int = 8, seed: int = 0) -> dict:
+    """Made-up per-sensor weights for the fusion panel: IR abstains on two particles, light on one."""
+    rng = np.random.default_rng(seed)
+    x = np.linspace(-1.5, 1.5, particles)
+    ir = np.exp(-0.5 * ((x - 0.4) / 0.5) ** 2)
+    joist = np.where(np.abs(x + 0.2) < 0.8, 0.9, 0.1) + 0.05 * rng.random(particles)
+    light = np.exp(-0.5 * ((x - 0.1) / 1.0) ** 2)
+    ir[[0, 1]] = np.nan
+    light[-1] = np.nan
+    return {"ir": ir, "joist": joist, "light": light}
+
+
+def plot_fusion_panel(fusion: str = "sum", ir_weight: float = 1.0, joist_weight: float = 1.0, light_weight: float = 1.0, normalize: str = "max"):
+    """:func:`plot_fusion` of :func:`example_weights` with a weight table; returns the figure."""
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 3))
+    plot_fusion(example_weights(), fusion, {"ir": ir_weight, "joist": joist_weight, "light": light_weight}, normalize, ax=ax)
+    fig.tight_layout()
+    return fig
+
+
+class FusionPanel(_Panel):
+    """Widgets over :func:`plot_fusion_panel`: fusion rule, normalization and the three sensor weights."""
+
+    def __init__(self, fusion="sum", ir_weight=1.0, joist_weight=1.0, light_weight=1.0, normalize="max"):
+        w = _widgets()
+        from msslam_teach.slam.fusion import NORMALIZE, RULES
+
+        s = _slider_style()
+        c = {"fusion": w.Dropdown(options=list(RULES), value=fusion, description="fusion rule", style=s["style"]),
+             "normalize": w.Dropdown(options=list(NORMALIZE), value=normalize, description="normalize", style=s["style"]),
+             "ir_weight": w.FloatSlider(value=ir_weight, min=0.0, max=3.0, step=0.1, description="IR weight", **s),
+             "joist_weight": w.FloatSlider(value=joist_weight, min=0.0, max=3.0, step=0.1, description="joist weight", **s),
+             "light_weight": w.FloatSlider(value=light_weight, min=0.0, max=3.0, step=0.1, description="light weight", **s)}
+        self.controls = c
+        self._finish([w.HBox([w.VBox([c["fusion"], c["normalize"]]), w.VBox([c["ir_weight"], c["joist_weight"], c["light_weight"]])])])
+
+    def parameters(self) -> dict:
+        return {k: v.value for k, v in self.controls.items()}
+
+    def draw(self, **params):
+        return plot_fusion_panel(**params)
+
+
+def fusion_panel(**kw) -> FusionPanel:
+    return FusionPanel(**kw)
+
+
+def plot_failure_run(sensors=SLAM_SENSORS, fail_step: int = 32, recover_step: int | None = None, seed: int = 0, particles: int = 100):
+    """A run whose IR sensor fails at ``fail_step`` (and returns after ``recover_step``), beside the same run without the failure.
+
+    Returns
+    -------
+    fig, dict of label -> BookRun
+    """
+    sensors = _sensor_tuple(sensors)
+    last = None if recover_step is None or recover_step < 0 else int(recover_step)
+    if last is not None and last < int(fail_step):
+        raise ValueError(f"recover_step ({recover_step!r}) must be >= fail_step ({fail_step!r}) or None")
+    runs = {
+        f"{config_name(sensors)}, no failure": run_slam(sensors, seed=seed, particles=particles),
+        f"{config_name(sensors)}, IR fails at {fail_step}" + (f", back after {last}" if last is not None else ""):
+            run_slam(sensors, seed=seed, particles=particles, failures={"ir": (int(fail_step), last)}),
+    }
+    fig = plot_failure(runs, int(fail_step), last)
+    return fig, runs
+
+
+class FailurePanel(_Panel):
+    """Widgets over :func:`plot_failure_run`: sensor toggles, failure step, the step the sensor returns, seed."""
+
+    def __init__(self, sensors=SLAM_SENSORS, fail_step=32, recover_step=-1, seed=0):
+        w = _widgets()
+        sensors = _sensor_tuple(sensors)
+        s = _slider_style()
+        c = {name: w.Checkbox(value=name in sensors, description=name, indent=False, layout=w.Layout(width="7em")) for name in SLAM_SENSORS}
+        c["fail_step"] = w.IntSlider(value=fail_step, min=1, max=62, description="IR fails at step", **s)
+        c["recover_step"] = w.IntSlider(value=-1 if recover_step is None else recover_step, min=-1, max=63, description="IR back after (-1: never)", **s)
+        c["seed"] = w.IntSlider(value=seed, min=0, max=30, description="seed", **s)
+        self.controls = c
+        self.runs = None
+        self._finish([w.HBox([c[n] for n in SLAM_SENSORS]), w.HBox([w.VBox([c["fail_step"], c["recover_step"]]), c["seed"]])])
+
+    def parameters(self) -> dict:
+        c = self.controls
+        rec = c["recover_step"].value
+        return {"sensors": tuple(n for n in SLAM_SENSORS if c[n].value), "fail_step": c["fail_step"].value,
+                "recover_step": None if rec < c["fail_step"].value else rec, "seed": c["seed"].value}
+
+    def draw(self, **params):
+        fig, self.runs = plot_failure_run(**params)
+        return fig
+
+
+def failure_panel(**kw) -> FailurePanel:
+    return FailurePanel(**kw)
+
+
+def plot_kidnap_run(threshold: float = 0.6, consecutive: int = 2, rule: str = "product", map_feature_weight: float = 3.0, seed: int = 0,
+                    kidnap=(60, 28)):
+    """The kidnapped-robot run of Fig. C.3 with the detector's settings; returns ``fig, BookRun``."""
+    from msslam_teach.slam.robustness import KidnapConfig
+
+    cfg = KidnapConfig(threshold=float(threshold), consecutive=int(consecutive), rule=rule, map_feature_weight=float(map_feature_weight))
+    run = run_slam(("ir", "joist", "light", "compass"), seed=seed, kidnap=tuple(kidnap), kidnap_config=cfg, name="kidnap")
+    return plot_kidnap(run), run
+
+
+class KidnapPanel(_Panel):
+    """Widgets over :func:`plot_kidnap_run`: threshold, consecutive steps, recovery rule, map-feature weight, seed."""
+
+    def __init__(self, threshold=0.6, consecutive=2, rule="product", map_feature_weight=3.0, seed=0):
+        w = _widgets()
+        s = _slider_style()
+        c = {"threshold": w.FloatSlider(value=threshold, min=0.05, max=0.95, step=0.05, description="threshold", **s),
+             "consecutive": w.IntSlider(value=consecutive, min=1, max=8, description="consecutive steps", **s),
+             "rule": w.Dropdown(options=["product", "sum"], value=rule, description="recovery map", style=s["style"]),
+             "map_feature_weight": w.FloatSlider(value=map_feature_weight, min=0.0, max=6.0, step=0.5, description="map feature weight", **s),
+             "seed": w.IntSlider(value=seed, min=0, max=30, description="seed", **s)}
+        self.controls = c
+        self.run = None
+        self._finish([w.HBox([w.VBox([c["threshold"], c["consecutive"], c["rule"]]), w.VBox([c["map_feature_weight"], c["seed"]])])])
+
+    def parameters(self) -> dict:
+        return {k: v.value for k, v in self.controls.items()}
+
+    def draw(self, **params):
+        fig, self.run = plot_kidnap_run(**params)
+        return fig
+
+
+def kidnap_panel(**kw) -> KidnapPanel:
+    return KidnapPanel(**kw)
