@@ -11,6 +11,7 @@ tests drive it by setting widget values.
 
 from __future__ import annotations
 
+import ipywidgets as widgets
 import numpy as np
 
 from msslam_teach.sim import sensors as simsensors
@@ -207,18 +208,11 @@ def world_panel(map="default", pose=None, sensors=PANEL_SENSORS, ir_sigma=1.0, l
     return WorldPanel(map=map, pose=pose, sensors=sensors, ir_sigma=ir_sigma, light_sigma=light_sigma, compass_sigma=compass_sigma, joist_sigma=joist_sigma, seed=seed)
 
 
-def _panel_base():
-    import ipywidgets
-
-    return ipywidgets.VBox
-
-
-class WorldPanel(_panel_base()):
+class WorldPanel(widgets.VBox):
     """The widget panel of :func:`world_panel` (an ``ipywidgets.VBox``)."""
 
     def __init__(self, map="default", pose=None, sensors=PANEL_SENSORS, ir_sigma=1.0, light_sigma=0.1, compass_sigma=0.05, joist_sigma=0.0, seed=0):
-        import ipywidgets as w
-
+        w = widgets
         self.world = load_map(map)
         pose = _check_pose(pose, self.world)
         sensors = _check_sensors(sensors)
