@@ -193,13 +193,20 @@ class SerialRobot(RobotSource):
             remaining = deadline - time.monotonic()
             if remaining <= 0:
                 return None
-            self._ser.timeout = min(remaining, 0.05)
             try:
-                chunk = self._ser.read(max(1, self._ser.in_waiting))
+                self._set_timeout(min(remaining, 0.05))
+                chunk = self._ser.read(1)  # wait (a slice of the deadline) for the first byte
+                if chunk:
+                    self._set_timeout(0)  # then take whatever else has arrived, without waiting
+                    chunk += self._ser.read(4096)
             except serial.SerialException as exc:
                 raise RobotLinkError(f"the link to the robot on '{self.url}' failed: {exc}") from None
             if chunk:
                 self._buf.extend(chunk)
+
+    def _set_timeout(self, seconds: float) -> None:
+        if self._ser.timeout != seconds:  # changing it reconfigures the port
+            self._ser.timeout = seconds
 
     def _write(self, frame: bytes) -> None:
         try:

@@ -49,7 +49,7 @@ def link_session(drop: float = 0.05, corrupt: float = 0.05, steps: int = 12, see
     with VirtualRobotServer(vr, "pty") as server:
         with SerialRobot(server.url, timeout=timeout, retries=retries, first_seq=1) as robot:
             controls = plan_route(world.route, world.start).controls()[: int(steps)]
-            source = _WithTruth(robot, vr.sim)
+            source = WithTruth(robot, vr.sim)
             result = run(DeadReckoning(world.start), source, controls=controls)
             host = dict(robot.stats)
             exchanges = robot.exchanges[1:]  # the route's commands, not the handshake
@@ -66,8 +66,8 @@ def link_session(drop: float = 0.05, corrupt: float = 0.05, steps: int = 12, see
     }
 
 
-class _WithTruth(RobotSource):
-    """The serial robot, plus the virtual robot's true pose for the figures."""
+class WithTruth(RobotSource):
+    """A serial robot on the virtual robot, which also reports the virtual robot's true pose (for figures; a real robot cannot)."""
 
     def __init__(self, robot, sim):
         self.robot, self.sim = robot, sim
