@@ -174,6 +174,9 @@ class ParticleFilter:
         like the simulator).
     kidnap_alarms : list of int
         Steps at which a kidnapping was detected.
+    ratios : list of float
+        The kidnap detector's observed/expected ratio at every step (NaN
+        when no counted sensor spoke or detection is off).
     last : dict
         Diagnostics of the last step: per-sensor likelihoods at the
         particles, ``ess``, ``resampled``, ``ratio``.
@@ -198,6 +201,7 @@ class ParticleFilter:
             raise ValueError(f"start must be a finite pose [x, y, theta], got {start!r}")
         self.step_count = 0
         self.kidnap_alarms: list[int] = []
+        self.ratios: list[float] = []
         self.last: dict = {}
         self._heading = float(self.start[2])  # Alg. 8's integrated heading
         self._estimate = None
@@ -380,6 +384,7 @@ class ParticleFilter:
                     mask[self.rng.choice(p.n, k, replace=False)] = True
                     p.replace(mask, self.generate(scan, k))
         self.step_count += 1
+        self.ratios.append(ratio)
         self.last = {"likelihoods": per, "ess": ess, "resampled": resampled, "ratio": ratio, "kidnapped": kidnapped}
         if self.recorder is not None:
             self.recorder.add("particles", self.particles.poses)
