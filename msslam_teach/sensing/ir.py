@@ -176,7 +176,11 @@ class IRCornerModel(SensorModel):
         # window of cells around each centre
         h = int(np.ceil(self.config.truncate * max(sa.max(), sc.max()) / grid.cell))
         off = np.arange(-h, h + 1)
-        flat = lambda a: a.reshape(-1)[:, None, None]  # noqa: E731 - (pairs, 1, 1)
+        # pairs whose Gaussian lies wholly off the grid add nothing: drop them
+        span = h * grid.cell
+        keep = ((cx > grid.x0 - span) & (cx < grid.x0 + grid.nx * grid.cell + span)
+                & (cy > grid.y0 - span) & (cy < grid.y0 + grid.ny * grid.cell + span))
+        flat = lambda a: a[keep][:, None, None]  # noqa: E731 - (pairs, 1, 1)
         cx, cy, ux, uy, sa_, sc_, tk = map(flat, (cx, cy, ux, uy, sa_, sc_, tk))
         ix0 = np.floor((cx - grid.x0) / grid.cell).astype(int)
         iy0 = np.floor((cy - grid.y0) / grid.cell).astype(int)
