@@ -130,8 +130,14 @@ def joist_panel(encoding="bin", map="default", data="random", pos_noise=0.0, sen
     return plot_run(run, mask="crossings" if data == "path" else None), run
 
 
-def joist_widget():
-    """ipywidgets controls over :func:`joist_panel` (encoding, map, data, noise, samples, optimizer)."""
+def joist_widget(max_epochs: int = WIDGET_EPOCHS, patience: int = WIDGET_PATIENCE):
+    """ipywidgets controls over :func:`joist_panel` (encoding, map, data, noise, samples, optimizer).
+
+    Every control has ``continuous_update=False`` (or is a drop-down), so a
+    network is trained only when a value is let go. Returns the
+    ``ipywidgets.interactive``; ``.children`` holds the controls and
+    ``.result`` the last figure.
+    """
     import ipywidgets as widgets
     import matplotlib.pyplot as plt
 
@@ -150,7 +156,7 @@ def joist_widget():
     }
 
     def show(**values):
-        fig, _ = joist_panel(**values)
+        fig, _ = joist_panel(**values, max_epochs=max_epochs, patience=patience)
         plt.show()
         return fig
 
