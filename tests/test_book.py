@@ -22,10 +22,6 @@ ROOT = Path(__file__).resolve().parents[1]
 BOOK = ROOT / "book"
 JUPYTER_BOOK = Path(sys.executable).with_name("jupyter-book")
 
-# chapters whose page shows a widget panel, and so must also carry a static figure
-WIDGET_CHAPTERS = ("01_introduction", "02_simulated_world")
-
-
 def _toc_files(toc) -> list[str]:
     files = [toc["root"]]
 
@@ -101,16 +97,18 @@ def test_executed_chapters_show_figures_and_no_errors(built, chapter):
         assert marker not in html, f"{chapter} shows an error output ({marker!r})"
 
 
-@pytest.mark.parametrize("chapter", WIDGET_CHAPTERS)
-def test_widget_chapters_have_static_figure_and_widget(built, chapter):
+@pytest.mark.parametrize("chapter", [c for c in _chapters() if c != "intro"])
+def test_chapters_have_a_widget_and_its_static_figure(built, chapter):
+    """Every chapter has a widget panel; the static HTML cannot run it, so it must also show plain figures."""
     html = (built["html"] / f"{chapter}.html").read_text(encoding="utf-8")
-    # the widget's state is embedded, and the static figure is a plain image next to it
-    assert "application/vnd.jupyter.widget-view+json" in html
-    assert len(re.findall(r"<img[^>]+\.png", html)) >= 2
+    assert "application/vnd.jupyter.widget-view+json" in html, f"{chapter} has no ipywidgets widget"
+    assert len(re.findall(r"<img[^>]+\.png", html)) >= 2, f"{chapter} shows fewer than two static figures"
 
 
 def test_movie_plays_in_static_html(built):
     html = (built["html"] / "02_simulated_world.html").read_text(encoding="utf-8")
     # to_jshtml embeds the frames as base64 images and a JavaScript player
-    assert "anim_step_forward" in html or "animation" in html.lower()
+    assert 'class="animation"' in html and "new Animation" in html
+    frames = re.search(r"frames\[(\d+)\] = \"data:image/png;base64", html)
+    assert frames is not None
     assert html.count("data:image/png;base64") >= 5
