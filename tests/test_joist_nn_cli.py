@@ -1,0 +1,58 @@
+"""``msslam-teach joist-nn``: JSON output, sweeps over seeds, one-line errors."""
+
+from __future__ import annotations
+
+import json
+
+from msslam_teach.cli import main
+
+
+def _run(capsys, *argv):
+    rc = main(["joist-nn", *argv])
+    out = capsys.readouterr()
+    return rc, out.out, out.err
+
+
+def test_json_reports_accuracies_epochs_and_time(capsys):
+    rc, out, _ = _run(capsys, "--encoding", "bin", "--map", "default", "--data", "random", "--samples", "1000", "--max-epochs", "25", "--patience", "10", "--seed", "2", "--json")
+    assert rc == 0
+    d = json.loads(out)
+    assert d["config"]["encoding"] == "bin" and d["config"]["samples"] == 1000 and d["config"]["seed"] == 2
+    assert set(d["accuracy"]) == {"grid", "balanced", "covered", "crossings"}
+    assert d["accuracy"]["grid"] >= 0.95  # bins learn the default map within a few epochs
+    assert d["accuracy"]["crossings"] is None  # random data has no path
+    assert 1 <= d["epochs"] <= 25 and 0 <= d["best_epoch"] <= d["epochs"]
+    assert d["train_seconds"] > 0
+
+
+def test_figure_settings_and_the_1d_angle_estimate(capsys):
+    rc, out, _ = _run(capsys, "--figure", "4.23", "--max-epochs", "15", "--json")
+    assert rc == 0
+    d = json.loads(out)
+    c = d["config"]
+    assert (c["encoding"], c["data"], c["pos_noise"], c["sensor_noise"], c["angle"]) == ("bin1d", "path", 0.5, 0.2, "estimate")
+    assert d["angle_info"]["source"] == "line tracking" and d["angle_info"]["error_deg"] < 1.0
+    assert d["accuracy"]["crossings"] is not None
+
+
+def test_seeds_sweep_reports_mean_and_range(capsys):
+    rc, out, _ = _run(capsys, "--encoding", "binary", "--samples", "600", "--max-epochs", "3", "--seeds", "2", "--seed", "5", "--json")
+    assert rc == 0
+    d = json.loads(out)
+    assert d["seeds"] == [5, 6] and len(d["rows"]) == 2
+    g = d["stats"]["grid"]
+    assert g["min"] <= g["mean"] <= g["max"]
+    assert g["mean"] == sum(r["accuracy"]["grid"] for r in d["rows"]) / 2
+
+
+def test_bad_inputs_are_one_line_errors(capsys):
+    for argv, text in (
+        (["--samples", "0"], "experiment.samples"),
+        (["--map", "nowhere.json"], "does not exist"),
+        (["--pos-noise", "-1"], "pos_noise"),
+        (["--figure", "4.99"], "unknown joist experiment"),
+        (["--encoding", "bin1d", "--data", "random", "--angle", "estimate", "--max-epochs", "1"], "needs path data"),
+    ):
+        rc, out, err = _run(capsys, *argv)
+        assert rc == 2, argv
+        assert err.startswith("msslam-teach: error:") and text in err and err.count("\n") == 1, err
