@@ -32,7 +32,6 @@ from msslam_teach.sim.light_scan import LightScanConfig, default_sources, light_
 from msslam_teach.sim.robot import Simulator
 from msslam_teach.viz.plots import MapView, plot_map, plot_particles, plot_paths
 from msslam_teach.world.builtin import load_map
-from msslam_teach.world.geometry import wrap_angle
 
 PANEL_SENSORS = WEIGHT_SENSORS
 
