@@ -7,4 +7,5 @@ chapters:
   - file: 03_bayes_filters
   - file: 04_fusing_maps
   - file: 05_particle_filters
+  - file: 09_robot_lab
   - file: a1_light_turns
