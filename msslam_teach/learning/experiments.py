@@ -137,6 +137,8 @@ EXPERIMENTS: dict[str, JoistExperiment] = {
     "4.19": _fig("4.19", "bin", data="path", pos_noise=1.0, note="bands visible, limited convergence"),
     "4.21": _fig("4.21", "bin", data="path", sensor_noise=0.5, note="bands visible, little convergence"),
     "4.23": _fig("4.23", "bin1d", data="path", pos_noise=0.5, sensor_noise=0.2, angle="estimate", note="crossed joists found; uncrossed joist missing"),
+    # not a thesis figure: the 4.23 noise on the rotated map, lawn-mower data, angle given
+    "4.23-rotated": _fig("4.23-rotated", "bin1d", "rotated", data="path", path="lawnmower", pos_noise=0.5, sensor_noise=0.2, note="(book) 1-D bins on the rotated map: what §4.3.4 proposes them for"),
 }
 
 

@@ -1,0 +1,53 @@
+"""What the encodings can learn (thesis §4.3), on single seeds with shortened training.
+
+The five-seed figures (mean and range) come from ``msslam-teach joist-nn
+--figure F --seeds 5``; these tests keep each run to a few seconds by
+capping epochs or patience, which only makes the positive claims harder.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from msslam_teach.learning.experiments import run_experiment
+
+
+@pytest.mark.parametrize("encoding, epochs", [("bin", 60), ("binary", 150)])
+def test_binary_and_bin_learn_the_default_map(encoding, epochs):
+    r = run_experiment("4.7", seed=1, encoding=encoding, max_epochs=epochs, patience=30)
+    assert r.accuracy["grid"] >= 0.97
+    assert r.accuracy["balanced"] >= 0.9
+
+
+def test_continuous_does_not_learn_the_pattern():
+    r = run_experiment("4.5", seed=1, patience=40)
+    # it settles on (nearly) "no joist anywhere": 89% of the cells, but half of the balanced score
+    assert r.accuracy["balanced"] < 0.8
+    assert r.accuracy["grid"] < 0.92
+
+
+@pytest.mark.parametrize("encoding, epochs", [("bin", 60), ("binary", 300)])
+def test_tight_map_is_learned(encoding, epochs):
+    r = run_experiment("4.10", seed=0, encoding=encoding, max_epochs=epochs, patience=30)
+    assert r.accuracy["grid"] >= 0.95
+
+
+def test_bin_fails_on_the_rotated_map():
+    r = run_experiment("4.14", seed=0, patience=40)
+    assert r.accuracy["balanced"] < 0.65
+
+
+def test_1d_bins_on_path_data_with_both_noises():
+    r = run_experiment("4.23", seed=1, patience=60)
+    assert abs(np.degrees(r.angle) % 180 - 90) > 89  # line tracking found θ ≈ 0 (mod 180°)
+    assert r.accuracy["crossings"] >= 0.9
+    # a 1-D map is the same along every joist: all columns of the grid agree
+    assert np.allclose(r.predicted, r.predicted[:, :1])
+
+
+def test_1d_beats_2d_bins_on_the_rotated_map():
+    one = run_experiment("4.23-rotated", seed=0, patience=30)
+    two = run_experiment("4.23-rotated", seed=0, encoding="bin", patience=30)
+    assert one.accuracy["crossings"] >= 0.9
+    assert one.accuracy["crossings"] > two.accuracy["crossings"] + 0.2
