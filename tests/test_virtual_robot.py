@@ -174,3 +174,9 @@ def test_cli_rejects_bad_options_and_a_port_in_use(capsys):
 def test_cli_serves_for_a_duration(capsys):
     assert main(["virtual-robot", "--socket", "0", "--duration", "0.2"]) == 0
     assert capsys.readouterr().out.startswith("socket://127.0.0.1:")
+
+
+def test_cli_prints_the_pty_path(capsys):
+    assert main(["virtual-robot", "--pty", "--duration", "0.2", "--drop", "0.1", "--disconnect-at", "3"]) == 0
+    out, err = capsys.readouterr()
+    assert out.startswith("/dev/") and "executed 0 commands" in err
