@@ -81,3 +81,18 @@ def test_all_estimators_finite_with_zero_weights():
         extract_estimate(p, "median")
     with pytest.raises(ValueError, match="k must be"):
         kmeans_clusters(p, 0)
+
+
+def test_merged_estimate_ignores_negligible_strays_only():
+    rng = np.random.default_rng(8)
+    q = ParticleSet.around([40, 40, 0.5], 200, rng, 1.0, 0.02)
+    q.x[0], q.y[0] = 95.0, 95.0  # a stray far away
+    q.log_w[0] = -30.0  # weight ~1e-13 of the others
+    est = kmeans_pose(q, rng=0, merge_distance=12.0)
+    rest = ParticleSet(q.x[1:], q.y[1:], q.theta[1:])
+    np.testing.assert_allclose(est, weighted_mean_pose(rest), atol=1e-9)
+    q.log_w[0] = 0.0  # with a full share it counts: k-means gives it its own light cluster, which loses
+    labels, total = kmeans_clusters(q, 3, rng=0)
+    assert np.isclose(total.min(), 1 / 200) and labels[0] != labels[1]
+    np.testing.assert_allclose(kmeans_pose(q, rng=0, merge_distance=12.0)[:2], weighted_mean_pose(rest)[:2], atol=0.2)
+    assert weighted_mean_pose(q)[0] > weighted_mean_pose(rest)[0] + 0.2  # the plain weighted mean is pulled

@@ -123,10 +123,19 @@ def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: fl
         always splits one compact cloud into ``k`` pieces, so the thesis
         estimate sits a little off-centre of a unimodal cloud; merging close
         pieces removes that bias while two distant hypotheses stay apart.
+        With merging on, particles of weight below ``1e-3 / P`` are left
+        out (together they carry less than 0.1 % of the weight).
     """
     if not np.isfinite(merge_distance) or merge_distance < 0:
         raise ValueError(f"merge_distance must be a finite number of inches >= 0, got {merge_distance!r}")
     if merge_distance > 0:
+        # particles that together carry a negligible share of the weight (each
+        # below 1e-3 / P) are left out: stray particles far from the cloud
+        # would otherwise force a k-means call without moving the answer
+        w = particles.weights()
+        keep = w >= min(NEGLIGIBLE / particles.n, w.max())
+        if not keep.all():
+            particles = ParticleSet._trusted(particles.x[keep], particles.y[keep], particles.theta[keep], particles.log_w[keep])
         # Shortcut, exact: every cluster centroid is an average of its members,
         # so if all particles lie within r of the weighted mean, all centroids
         # lie within 2r of each other; with 2r <= merge_distance every cluster
@@ -157,6 +166,9 @@ def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: fl
         circular_mean(particles.theta[members], w),
     ])
 
+
+NEGLIGIBLE = 1e-3
+"""Particles with weight below ``NEGLIGIBLE / P`` are ignored by the merged estimate."""
 
 MERGE_DISTANCE = 12.0
 """Merge distance (in) of the ``kmeans_merged`` estimator: about twice the
