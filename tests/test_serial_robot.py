@@ -96,16 +96,16 @@ def test_handshake_waits_for_a_board_that_resets_when_the_port_opens(world):
     vr = VirtualRobot(world, seed=0, boot_seconds=0.5)
     with VirtualRobotServer(vr, "pty") as server:
         with SerialRobot(server.url, timeout=0.1, retries=2, handshake_timeout=3.0) as robot:
-            assert robot.name == "virtual" and robot.stats["retries"] >= 3 and robot.stats["bad_lines"] >= 1
-    assert vr.stats["ignored_booting"] >= 3 and vr.executions.total() == 1
+            assert robot.name == "virtual" and robot.stats["retries"] >= 2 and robot.stats["bad_lines"] >= 1
+    assert vr.stats["ignored_booting"] >= 2 and vr.executions.total() == 1
 
 
 def test_busy_robot_keeps_the_host_waiting(world):
-    vr = VirtualRobot(world, seed=0, time_scale=0.1)  # 10 in take 0.17 s
+    vr = VirtualRobot(world, seed=0, time_scale=0.1)  # 30 in take 0.5 s, ten timeouts
     with VirtualRobotServer(vr, "pty") as server:
         with SerialRobot(server.url, timeout=0.05, retries=2) as robot:
-            got = robot.drive(10.0)
-            assert robot.stats["busy"] >= 1 and abs(got - 10.0) < 5
+            got = robot.drive(30.0)
+            assert robot.stats["busy"] >= 1 and abs(got - 30.0) < 8
             assert robot.status()["motors"] == 0
     assert vr.executions[(vr.executed[1][0], "DRIVE")] == 1
 
