@@ -4,6 +4,8 @@ redraw time of the chapter-4 fusion widget (issue: Bayes and grid localization).
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 
 from msslam_teach.bench import timeit
@@ -40,9 +42,13 @@ def _update_seconds(world, heading_bins, sensors, repeat, number):
         loc.step(control, scan)
 
     total = timeit(one, repeat=repeat, number=number)
+    c0 = time.process_time()
+    for _ in range(number * repeat):
+        one()
+    cpu = (time.process_time() - c0) / (number * repeat)
     t_pred = timeit(lambda: loc.predict(control), repeat=repeat, number=number)
     maps_t = timeit(lambda: loc.sensor_maps(scan), repeat=repeat, number=number)
-    return {"cells": int(loc.grid.size), "update_seconds": total, "predict_seconds": t_pred, "sensor_maps_seconds": maps_t,
+    return {"cells": int(loc.grid.size), "update_seconds": total, "update_cpu_seconds": cpu, "predict_seconds": t_pred, "sensor_maps_seconds": maps_t,
             "sensors": list(loc.models), "updates_per_second": 1.0 / total}
 
 
@@ -63,8 +69,19 @@ def _widget_redraw(repeat):
 
     t = timeit(redraw, repeat=repeat, number=1)
     t_compute = timeit(lambda: f.update(x=next(xs), y=55.0, theta_deg=30.0), repeat=repeat, number=1)
+    # CPU time of this process per redraw: what the redraw costs when the
+    # machine's other jobs do not queue in front of it
+    cpu = []
+    for _ in range(repeat):
+        c0 = time.process_time()
+        redraw()
+        cpu.append(time.process_time() - c0)
+    # what the notebook's Output widget does with it: a PNG of the figure
+    import io
+
+    png = timeit(lambda: f.fig.savefig(io.BytesIO(), format="png"), repeat=repeat, number=1)
     plt.close(f.fig)
-    return {"redraw_seconds": t, "compute_seconds": t_compute, "cells_per_map": int(f.grid.size)}
+    return {"redraw_seconds": t, "redraw_cpu_seconds": float(np.median(cpu)), "png_seconds": png, "compute_seconds": t_compute, "cells_per_map": int(f.grid.size)}
 
 
 def run(quick: bool = False) -> dict:
