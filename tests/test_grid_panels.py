@@ -90,6 +90,10 @@ def test_fusion_panel_widgets_drive_the_figure():
     c["rule"].value = "weighted"
     np.testing.assert_allclose(panel.figure.fused, fuse({k: v for k, v in panel.figure.maps.items()}, "weighted", {"ir": 1.0, "light": 0.0, "encoder": 1.0}))
     assert all(w.continuous_update is False for w in c.values() if hasattr(w, "continuous_update"))
+    shown = panel.children[-1].value
+    assert shown[:8] == b"\x89PNG\r\n\x1a\n" and len(shown) > 1000
+    c["x"].value = 70.0
+    assert panel.children[-1].value != shown  # the picture follows the robot
 
 
 def test_belief_snapshots():

@@ -63,9 +63,9 @@ def _widget_redraw(repeat):
     f = FusionFigure("default")
     xs = iter(np.tile(np.linspace(20, 80, 7), 50))
 
-    def redraw():
+    def redraw():  # what the panel does on a change: recompute, render, PNG
         f.update(x=next(xs), y=55.0, theta_deg=30.0)
-        f.draw()
+        f.png()
 
     t = timeit(redraw, repeat=repeat, number=1)
     t_compute = timeit(lambda: f.update(x=next(xs), y=55.0, theta_deg=30.0), repeat=repeat, number=1)
@@ -76,12 +76,8 @@ def _widget_redraw(repeat):
         c0 = time.process_time()
         redraw()
         cpu.append(time.process_time() - c0)
-    # what the notebook's Output widget does with it: a PNG of the figure
-    import io
-
-    png = timeit(lambda: f.fig.savefig(io.BytesIO(), format="png"), repeat=repeat, number=1)
     plt.close(f.fig)
-    return {"redraw_seconds": t, "redraw_cpu_seconds": float(np.median(cpu)), "png_seconds": png, "compute_seconds": t_compute, "cells_per_map": int(f.grid.size)}
+    return {"redraw_seconds": t, "redraw_cpu_seconds": float(np.median(cpu)), "compute_seconds": t_compute, "cells_per_map": int(f.grid.size)}
 
 
 def run(quick: bool = False) -> dict:

@@ -3,7 +3,8 @@
 Plain functions draw (``plot_bayes1d``, ``plot_probability_map``,
 ``plot_belief_snapshots``); the panels wrap them in ipywidgets with
 ``continuous_update=False``. :class:`FusionFigure` keeps its matplotlib
-artists and only swaps the image data, so a redraw of the 100 x 100 maps is
+artists and only swaps the image data, and its panel shows the canvas as a
+PNG encoded straight from that render, so a redraw of the 100 x 100 maps is
 a few tens of milliseconds (measured by ``msslam-teach bench --only grid``).
 """
 
@@ -260,6 +261,18 @@ class FusionFigure:
     def draw(self) -> None:
         self.fig.canvas.draw()
 
+    def png(self) -> bytes:
+        """Draw and return the figure as PNG bytes, encoded straight from the
+        canvas (one render, fast compression): what the widget panel shows."""
+        import io
+
+        from PIL import Image
+
+        self.fig.canvas.draw()
+        buf = io.BytesIO()
+        Image.fromarray(np.asarray(self.fig.canvas.buffer_rgba())).save(buf, format="png", compress_level=1)
+        return buf.getvalue()
+
 
 def plot_fusion(x=50.0, y=50.0, theta_deg=0.0, sensors=FUSION_SENSORS, weights=None, rule="weighted", ir_sigma=1.0, light_sigma=0.1,
                 joist_sigma=0.0, encoder_sigma=1.0, seed=0, map="default"):
@@ -361,7 +374,6 @@ def fusion_panel(map="default", x=50.0, y=50.0, theta_deg=0.0, rule="weighted"):
     """
     import ipywidgets as w
     import matplotlib.pyplot as plt
-    from IPython.display import display
 
     fig = FusionFigure(map)
     plt.close(fig.fig)
@@ -377,7 +389,7 @@ def fusion_panel(map="default", x=50.0, y=50.0, theta_deg=0.0, rule="weighted"):
     c["y"] = w.FloatSlider(value=y, min=1.0, max=fig.world.height - 1, step=1.0, description="y (in)", **s)
     c["theta_deg"] = w.FloatSlider(value=theta_deg, min=-180.0, max=180.0, step=5.0, description="θ (deg)", **s)
     c["rule"] = w.Dropdown(options=list(RULES), value=rule, description="fusion")
-    out = w.Output()
+    out = w.Image(format="png")  # filled from the canvas, no second render
     box = w.VBox([
         w.HBox([c[n] for n in FUSION_SENSORS] + [c["rule"]]),
         w.HBox([w.VBox([c[f"w_{n}"] for n in FUSION_SENSORS]), w.VBox([c["ir_sigma"], c["light_sigma"], c["joist_sigma"], c["encoder_sigma"]]),
@@ -392,9 +404,7 @@ def fusion_panel(map="default", x=50.0, y=50.0, theta_deg=0.0, rule="weighted"):
                    rule=c["rule"].value, ir_sigma=c["ir_sigma"].value, light_sigma=c["light_sigma"].value,
                    joist_sigma=c["joist_sigma"].value, encoder_sigma=c["encoder_sigma"].value)
         box.redraws += 1
-        with out:
-            out.clear_output(wait=True)
-            display(fig.fig)
+        out.value = fig.png()
 
     for widget in c.values():
         widget.observe(redraw, names="value")
