@@ -70,6 +70,11 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
     check_parser(data, size);
 
     RobotParams params;
+    // servos that settle at once: a SCAN takes ~220 ticks instead of ~2300,
+    // so the fuzzer spends its time on input, not on waiting (logic unchanged)
+    params.servo_step_ms = 1;
+    params.servo_return_ms = 1;
+    params.light_step_ms = 1;
     SimPlant plant(params, 1, capture);
     Robot robot(plant, params, "fuzz");
     out.clear();
@@ -89,9 +94,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         }
     }
     replies += drain_output();
-    // let a running motion or scan finish; the dead-man and stall timeouts bound it
-    for (uint32_t k = 0; k < 200000 && robot.state() != Robot::IDLE; ++k) {
-        ++now;
+    // let a running motion or scan finish, 5 ms a loop; the dead-man and
+    // stall timeouts bound it (at most 60 s of dead-man, 35 s of stall)
+    for (uint32_t k = 0; k < 40000 && robot.state() != Robot::IDLE; ++k) {
+        now += 5;
         plant.update(now);
         robot.tick(now);
     }
