@@ -47,7 +47,8 @@ class History:
     FastSLAM hook (``attach``, ``__call__``): at the end of every step it
     stores the filter's ``particles`` ``(P, 3)``, the heaviest particle's
     ``landmarks`` ``(n, 2)`` (IR runs) and the fused ``log_weights`` ``(P,)``
-    in ``data[kind]``, one item per step.
+    in ``data[kind]``, one item per step; ``scans`` keeps every step's
+    :class:`~msslam_teach.io.types.Scan`.
 
     Parameters
     ----------
@@ -62,6 +63,7 @@ class History:
         self.data = defaultdict(list)
         self.steps = 0
         self.slam = None
+        self.scans: list = []
 
     # the FastSLAM hook side
     def attach(self, slam) -> None:
@@ -69,6 +71,7 @@ class History:
 
     def __call__(self, slam, control, scan) -> None:
         self.slam = slam
+        self.scans.append(scan)
 
     # the recorder side
     def add(self, kind: str, data) -> None:
@@ -115,6 +118,8 @@ class BookRun:
         The particle cloud after every step.
     landmarks : list of (n, 2) arrays
         The heaviest particle's landmarks after every step (IR runs).
+    scans : list of Scan
+        The readings of every step.
     failures : dict
     kidnap : tuple or None
     world : WorldMap
@@ -133,6 +138,7 @@ class BookRun:
     failures: dict = field(default_factory=dict)
     kidnap: tuple | None = None
     world: object = None
+    scans: list = field(default_factory=list)
 
     @property
     def errors(self) -> np.ndarray:
@@ -226,7 +232,7 @@ def run_slam(sensors=SLAM_SENSORS, seed: int = 0, particles: int = 100, fusion: 
     run = run_experiment(exp, seed=int(seed), particles=particles, fusion=fusion, map=world, noise=noise, recorder=history,
                          kidnap_config=kidnap_config, hooks=hooks, **opts)
     return BookRun(label, sensors, int(seed), dict(run.metrics), run.estimates, run.truth, run.slam, run.monitor,
-                   list(history.data.get("particles", [])), list(history.data.get("landmarks", [])), dict(exp.failures), exp.kidnap, world)
+                   list(history.data.get("particles", [])), list(history.data.get("landmarks", [])), dict(exp.failures), exp.kidnap, world, list(history.scans))
 
 
 def run_configurations(configs=None, seed: int = 0, **kw) -> dict:
@@ -598,17 +604,18 @@ def plot_fusion(weights: dict, rule: str = "sum", sensor_weights: dict | None = 
 
 
 # -- robustness (App. C) ----------------------------------------------------------------------
-def plot_failure(runs: dict, fail_step: int, until: int | None = None):
-    """Thesis Fig. C.2: the paths and errors of runs whose distance sensor fails at ``fail_step``.
+def plot_failure(runs: dict):
+    """Thesis Fig. C.2: paths (top) and errors (bottom) of runs in which a sensor fails.
+
+    Each run's own failure window (``run.failures``, from :func:`run_slam`)
+    is shaded in its error plot, and the pose where the sensor failed is
+    marked on its path; a run without a failure is drawn plain, for
+    comparison.
 
     Parameters
     ----------
     runs : dict of label -> BookRun
         E.g. ``{"all sensors": .., "distance only": ..}``.
-    fail_step : int
-        First step without the failed sensor (0-based).
-    until : int, optional
-        Last failed step (None: to the end of the run).
 
     Returns
     -------
@@ -621,14 +628,17 @@ def plot_failure(runs: dict, fail_step: int, until: int | None = None):
     n = len(runs)
     fig, axes = plt.subplots(2, n, figsize=(5.2 * n, 8), gridspec_kw={"height_ratios": [1.5, 1]}, squeeze=False)
     for i, (label, run) in enumerate(runs.items()):
-        last = run.errors.size - 1 if until is None else int(until)
         ax = axes[0, i]
         plot_path(run, ax=ax, title=label)
-        f = min(fail_step, run.truth.shape[0] - 1)
-        ax.plot(*run.truth[f, :2], "X", color="tab:red", ms=11, mec="black", label="sensor fails")
+        windows = []
+        for first, last in run.failures.values():
+            end = run.errors.size - 1 if last is None else min(int(last), run.errors.size - 1)
+            windows.append((int(first), end))
+            f = min(int(first), run.truth.shape[0] - 1)
+            ax.plot(*run.truth[f, :2], "X", color="tab:red", ms=11, mec="black", label="sensor fails" if len(windows) == 1 else None)
         ax.legend(loc="upper left", fontsize=6)
         m = run.metrics
-        plot_error(run, ax=axes[1, i], heading=False, shade=(fail_step, last),
+        plot_error(run, ax=axes[1, i], heading=False, shade=windows or None,
                    title=f"MSE before {m['mse_before']:.2f}, after {m['mse_after']:.2f} in²" if "mse_after" in m else None)
     fig.tight_layout()
     return fig
@@ -694,6 +704,57 @@ def plot_kidnap(run: BookRun):
     return fig
 
 
+def plot_recovery_map(run: BookRun, ax=None, step: int | None = None):
+    """The combined joist + light probability map the kidnap recovery draws from (App. C.2), at a detection.
+
+    Parameters
+    ----------
+    run : BookRun
+        A kidnapped run (its monitor and its scans are used).
+    step : int, optional
+        0-based step whose scan builds the map (default: the first
+        detection at or after the kidnapping).
+
+    Returns
+    -------
+    ax, (ny, nx) array
+        The axes and the map (normalised to sum 1).
+    """
+    from msslam_teach.sensing.base import GridSpec
+    from msslam_teach.slam.robustness import recovery_map
+
+    if run.monitor is None or run.kidnap is None:
+        raise ValueError("plot_recovery_map needs a kidnapped run (run_slam(..., kidnap=(step, route_step)))")
+    if step is None:
+        after = [d for d in run.monitor.detections if d >= run.kidnap[0]]
+        if not after:
+            raise ValueError("the kidnapping was never detected in this run; pass step=")
+        step = after[0]
+    step = int(step)
+    if not 0 <= step < len(run.scans):
+        raise ValueError(f"step {step} is outside the run's {len(run.scans)} steps")
+    ax = _axes(ax, (4.5, 4.5))
+    world = run.world or load_map("default")
+    grid = GridSpec.for_world(world)
+    cfg = run.monitor.config
+    prob = recovery_map(run.slam, run.scans[step], grid, cfg.rule, sensors=cfg.map_sensors)
+    if prob is None:
+        raise ValueError(f"no sensor with a room map had a reading at step {step}")
+    prob = prob / prob.sum()
+    ax.imshow(prob, origin="lower", extent=(grid.x0, grid.x0 + grid.nx * grid.cell, grid.y0, grid.y0 + grid.ny * grid.cell), cmap="viridis")
+    segs = world.walls
+    ax.plot(segs[:, [0, 2]].T, segs[:, [1, 3]].T, color="white", lw=1.5)
+    if step + 1 < len(run.particles):
+        p = run.particles[step + 1]
+        ax.plot(p[:, 0], p[:, 1], ".", color="tab:red", ms=2.5, label=f"particles after step {step + 1}")
+    ax.plot(*run.truth[step, :2], "*", color="white", mec="black", ms=14, label="true position")
+    ax.set_xlabel("x (in)")
+    ax.set_ylabel("y (in)")
+    ax.set_title(f"recovery map at step {step} ({cfg.rule} of {' + '.join(cfg.map_sensors)})", fontsize=9)
+    ax.legend(loc="lower left", fontsize=6)
+    return ax, prob
+
+
 # -- following a joist (App. C.3.1) --------------------------------------------------------
 def shifted_joists(world="default", shift: float = 8.0):
     """The same room with its joists moved ``shift`` inches across their direction (a control for joist following)."""
@@ -728,7 +789,7 @@ def joist_leg(world, truth, tol: float = 0.75) -> np.ndarray:
     world = load_map(world)
     j = world.joists
     truth = np.asarray(truth, dtype=float)
-    direction = np.pi / 2 - j.angle  # joists run along this heading (across = x sin a + y cos a)
+    direction = -j.angle  # across the joists is (sin a, cos a), so they run along (cos a, -sin a)
     parallel = np.abs(np.sin(truth[:, 2] - direction)) < 0.1
     period = j.spacing + j.width
     u = np.mod(truth[:, 0] * np.sin(j.angle) + truth[:, 1] * np.cos(j.angle) + j.offset, period)
@@ -757,6 +818,39 @@ def plot_joist_following(runs: dict, world="default", ax=None):
     ax.grid(alpha=0.3)
     ax.legend(loc="upper left", fontsize=7)
     return ax
+
+
+def joist_following(seeds=range(5), sensors_list=(("joist",), SLAM_SENSORS), shift: float = 8.0, world="default"):
+    """Cross-track error while driving along a joist, with the real joists and with them shifted off the route.
+
+    For every seed and sensor list, runs the default room and the same
+    room with its joists moved ``shift`` in (:func:`shifted_joists`), and
+    averages |cross-track error| over the steps the robot drives along a
+    joist in the real room (:func:`joist_leg`; the same steps in both).
+
+    Returns
+    -------
+    pandas.DataFrame
+        One row per sensor list and seed: ``sensors, seed, on_joist,
+        shifted, difference`` (in; ``difference = on_joist - shifted``,
+        negative: the joist helped).
+    """
+    import pandas as pd
+
+    real = load_map(world)
+    moved = shifted_joists(real, shift)
+    records = []
+    for sensors in sensors_list:
+        for seed in seeds:
+            a = run_slam(sensors, seed=int(seed), map=real)
+            b = run_slam(sensors, seed=int(seed), map=moved)
+            on = joist_leg(real, a.truth)
+            if not on.any():
+                raise ValueError("the route never drives along a joist of this map")
+            ea = float(np.mean(np.abs(track_errors(a)[on, 1])))
+            eb = float(np.mean(np.abs(track_errors(b)[on, 1])))
+            records.append({"sensors": config_name(sensors), "seed": int(seed), "on_joist": ea, "shifted": eb, "difference": ea - eb})
+    return pd.DataFrame.from_records(records)
 
 
 # -- learning the joist map during SLAM (§6.3) -------------------------------------------------
@@ -990,7 +1084,10 @@ def fusion_panel(**kw) -> FusionPanel:
 
 
 def plot_failure_run(sensors=SLAM_SENSORS, fail_step: int = 32, recover_step: int | None = None, seed: int = 0, particles: int = 100):
-    """A run whose IR sensor fails at ``fail_step`` (and returns after ``recover_step``), beside the same run without the failure.
+    """Runs whose IR sensor fails at ``fail_step``, beside the same run without the failure (same seed).
+
+    With ``recover_step`` the IR sensor returns after that step, and a third
+    run, where it never returns, is drawn too.
 
     Returns
     -------
@@ -1000,12 +1097,12 @@ def plot_failure_run(sensors=SLAM_SENSORS, fail_step: int = 32, recover_step: in
     last = None if recover_step is None or recover_step < 0 else int(recover_step)
     if last is not None and last < int(fail_step):
         raise ValueError(f"recover_step ({recover_step!r}) must be >= fail_step ({fail_step!r}) or None")
-    runs = {
-        f"{config_name(sensors)}, no failure": run_slam(sensors, seed=seed, particles=particles),
-        f"{config_name(sensors)}, IR fails at {fail_step}" + (f", back after {last}" if last is not None else ""):
-            run_slam(sensors, seed=seed, particles=particles, failures={"ir": (int(fail_step), last)}),
-    }
-    fig = plot_failure(runs, int(fail_step), last)
+    name = config_name(sensors)
+    runs = {f"{name}, no failure": run_slam(sensors, seed=seed, particles=particles)}
+    runs[f"{name}, IR fails at {fail_step}"] = run_slam(sensors, seed=seed, particles=particles, failures={"ir": (int(fail_step), None)})
+    if last is not None:
+        runs[f"{name}, IR fails at {fail_step}, back after {last}"] = run_slam(sensors, seed=seed, particles=particles, failures={"ir": (int(fail_step), last)})
+    fig = plot_failure(runs)
     return fig, runs
 
 
