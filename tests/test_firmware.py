@@ -23,7 +23,7 @@ from pathlib import Path
 import pytest
 import serial
 
-from msslam_teach.io.protocol import crc8, encode_command, encode_frame, parse_frame, parse_reply
+from msslam_teach.io.protocol import encode_command, encode_frame, parse_frame, parse_reply
 from msslam_teach.io.serial_robot import SerialRobot
 
 ROOT = Path(__file__).resolve().parents[1]
