@@ -323,5 +323,5 @@ def kidnap_outcome(estimates, truth, kidnap_step: int, detections, tolerance: fl
                 conv = float(t - kidnap_step)
                 break
     out["steps_to_converge"] = conv
-    out["recovered"] = bool(after) and np.isfinite(conv)
+    out["recovered"] = bool(after) and bool(np.isfinite(conv))
     return out

@@ -173,7 +173,8 @@ def _slam_run(world, seed, sensors, config, noise, sensor_options=None, hooks=No
 
 
 def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100, samples: int = 2000, angle: float | None = None,
-                              train_config=None, noise: NoiseConfig | None = None, fusion: str = "product", progress: bool = False) -> TrainingResult:
+                              train_config=None, noise: NoiseConfig | None = None, fusion: str = "product", learned_sigma: float = 0.5,
+                              progress: bool = False) -> TrainingResult:
     """The whole of thesis §6.3 for one seed: IR-only SLAM → roulette draw → 1-D bin network → rerun.
 
     Parameters
@@ -194,6 +195,13 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
     noise : NoiseConfig, optional
     fusion : str
         Fusion rule of the rerun.
+    learned_sigma : float
+        Spread of a joist reading around the learned map's expected value
+        in the rerun. The learned map is blurred by the SLAM position error
+        its data carry (its values between joists are not 0 or 1), so it
+        is trusted less than the exact model (σ 0.25): the thesis' "sensors
+        can have their own map confidence" (§6.1.2). 0.5, the noisy joist
+        sensor's σ of Ch. 4.
     progress : bool
         tqdm bar while training.
     """
@@ -215,7 +223,7 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
     encoding = Bin1DEncoding(world.size, angle=float(angle))
     train_config = train_config or TrainConfig(seed=int(seed))
     joist_map, train, _split = fit_joist_map(data, encoding, train_config, progress=progress)
-    with_map = _slam_run(world, seed, ("ir", "joist"), config, noise, sensor_options={"joist_map": RoomClippedMap(joist_map, world.size)})
+    with_map = _slam_run(world, seed, ("ir", "joist"), config, noise, sensor_options={"joist_map": RoomClippedMap(joist_map, world.size), "joist": {"sigma": float(learned_sigma)}})
     from msslam_teach.learning.learned_map import grid_centres
 
     centres, shape = grid_centres(world.size)
