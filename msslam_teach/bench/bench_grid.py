@@ -53,11 +53,6 @@ def _update_seconds(world, heading_bins, sensors, repeat, number):
 
 
 def _widget_redraw(repeat):
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from msslam_teach.viz.grid_panels import FusionFigure
 
     f = FusionFigure("default")
@@ -76,7 +71,6 @@ def _widget_redraw(repeat):
         c0 = time.process_time()
         redraw()
         cpu.append(time.process_time() - c0)
-    plt.close(f.fig)
     return {"redraw_seconds": t, "redraw_cpu_seconds": float(np.median(cpu)), "compute_seconds": t_compute, "cells_per_map": int(f.grid.size)}
 
 

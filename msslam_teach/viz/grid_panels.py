@@ -191,14 +191,19 @@ class FusionFigure:
     """
 
     def __init__(self, map="default"):
-        import matplotlib.pyplot as plt
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
         from matplotlib.ticker import NullLocator
 
         self.world = load_map(map)
         self.grid = GridSpec.for_world(self.world)
         names = FUSION_SENSORS + ("fused",)
+        # a figure of its own on an Agg canvas (not one of pyplot's: the widget
+        # panel shows it as an image, and nothing else displays it by surprise);
         # low dpi and no axis decorations: redraws cost the images, not the ticks
-        self.fig, axes = plt.subplots(1, len(names), figsize=(2.3 * len(names), 2.6), dpi=72)
+        self.fig = Figure(figsize=(2.3 * len(names), 2.6), dpi=72)
+        FigureCanvasAgg(self.fig)
+        axes = self.fig.subplots(1, len(names))
         self.axes = dict(zip(names, axes))
         self.images, self.marks = {}, {}
         empty = np.zeros(self.grid.shape)
@@ -281,7 +286,8 @@ def plot_fusion(x=50.0, y=50.0, theta_deg=0.0, sensors=FUSION_SENSORS, weights=N
     Returns
     -------
     FusionFigure
-        With ``fig``, ``maps``, ``fused`` and ``estimate``.
+        With ``fig`` (show it with ``IPython.display.display(f.fig)``),
+        ``maps``, ``fused`` and ``estimate``.
     """
     f = FusionFigure(map)
     f.update(x, y, theta_deg, sensors, weights, rule, ir_sigma, light_sigma, joist_sigma, encoder_sigma, seed)
@@ -373,10 +379,8 @@ def fusion_panel(map="default", x=50.0, y=50.0, theta_deg=0.0, rule="weighted"):
         With ``.controls``, ``.figure`` (the :class:`FusionFigure`) and ``.redraws``.
     """
     import ipywidgets as w
-    import matplotlib.pyplot as plt
 
     fig = FusionFigure(map)
-    plt.close(fig.fig)
     s = _slider_style()
     c = {name: w.Checkbox(value=True, description=name, indent=False, layout=w.Layout(width="7em")) for name in FUSION_SENSORS}
     for name in FUSION_SENSORS:
