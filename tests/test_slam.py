@@ -192,3 +192,30 @@ def test_all_sensors_track_the_route_better_than_none():
     marks = slam.sensors["ir"].maps.landmarks(best)
     d = np.hypot(*(marks[:, None, :] - WORLD.corners[None]).transpose(2, 0, 1)).min(axis=1)
     assert (d < 4.0).sum() >= 5
+
+
+def test_slam_panels_draw_and_the_widget_drives_them():
+    import matplotlib.pyplot as plt
+
+    from msslam_teach.slam.ekf_slam import two_hypothesis_case
+    from msslam_teach.slam.experiments import FIGURES, run_experiment
+    from msslam_teach.viz.slam_panels import covariance_ellipse, plot_kidnap, plot_table, plot_two_hypotheses, slam_panel, slam_widget
+
+    e = covariance_ellipse([1.0, 2.0], np.diag([4.0, 1.0]), nsigma=1.0)
+    assert np.allclose(e[:, 0].max(), 3.0, atol=0.01) and np.allclose(e[:, 1].max(), 3.0, atol=0.01)
+    axes, run = slam_panel(ir=False, joist=True, light=True, particles=30, seed=1)
+    assert run.experiment.sensors == ("joist", "light") and len(axes[1].lines) >= 1
+    weak = slam_panel(ir=False, joist=False, light=True, particles=30, seed=1, light_weight=0.0)[1]
+    # a weight of 0 in the table switches the light off: the run is prediction only
+    assert weak.slam.last_weights.keys() == {"light"} and weak.metrics["mse"] != run.metrics["mse"]
+    plot_kidnap(run_experiment(FIGURES["C.3"], 0, particles=40))
+    plot_two_hypotheses(two_hypothesis_case(particles=500))
+    out = {"config": {"table": "6.1", "fusion": "product", "seeds": [0, 1]},
+           "rows": {"a": {"label": "A", "thesis": {"mse": 3.0}, "summary": {"mse": {"mean": 2.0, "ci_low": 1.0, "ci_high": 3.0}}, "values": {"mse": [1.5, 2.5]}}}}
+    ax = plot_table(out)
+    assert len(ax.patches) == 1
+    w = slam_widget()
+    w.children[0].value = False  # switch the IR off: the plot re-runs with joist + light
+    w.children[4].value = 20
+    assert w.kwargs["ir"] is False and w.kwargs["particles"] == 20
+    plt.close("all")
