@@ -104,6 +104,11 @@ def test_student_notebook_hides_solutions_and_hidden_tests(master, graded):
     assert "hidden: true" in master_text
 
 
+def test_every_exercise_folder_has_a_master():
+    folders = sorted(p.name for p in (ROOT / "exercises").iterdir() if p.is_dir() and not p.name.startswith((".", "__")))
+    assert folders == [m.stem for m in MASTERS], "exercises/ and solutions/ disagree: a master was renamed or removed"
+
+
 def test_assign_rejects_bad_master(tmp_path):
     with pytest.raises(ValueError, match="nope.ipynb"):
         grading.assign(tmp_path / "nope.ipynb", tmp_path / "out")
