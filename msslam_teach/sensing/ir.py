@@ -18,8 +18,9 @@ corner scores about 1.
 On a grid the map is the same sum seen from the robot's side: the Gaussian of
 pair ``(k, m)`` is centred on the robot position ``m - R(theta) c_k``. The fast
 path splats every pair's Gaussian onto a window of cells around that centre
-(5 sigma) in one vectorized ``bincount``, instead of evaluating every pair at
-every cell.
+(5 sigma) with one vectorized ``bincount`` per detected corner (over all map
+corners and headings at once), instead of evaluating every pair at every
+cell.
 """
 
 from __future__ import annotations
@@ -161,43 +162,43 @@ class IRCornerModel(SensorModel):
         sa, sc, phi = self._sigmas(c)
         thetas = np.array([finite_number(heading, "heading")]) if grid.n_theta == 0 else grid.thetas
         T = len(thetas)
-        th = thetas[:, None, None]  # (T, 1, 1)
+        total = np.zeros(T * grid.ny * grid.nx)
+        for k in range(K):  # the few detected corners; each has its own window size
+            total += self._splat(c[k], sa[k], sc[k], phi[k], thetas, grid)
+        out = self.config.floor + total / K
+        return out.reshape(grid.shape)
+
+    def _splat(self, ck, sa, sc, phi, thetas, grid) -> np.ndarray:
+        """Sum over map corners and headings of one detected corner's Gaussians,
+        each evaluated on the cells within ``truncate`` sigmas of its centre."""
+        T, M = len(thetas), len(self.map_corners)
+        th = thetas[:, None]  # (T, 1)
         cos, sin = np.cos(th), np.sin(th)
-        ck = c[None, :, None, :]
-        # robot position that puts detected corner k on map corner m, (T, K, M)
-        cx = self.map_corners[None, None, :, 0] - (cos * ck[..., 0] - sin * ck[..., 1])
-        cy = self.map_corners[None, None, :, 1] - (sin * ck[..., 0] + cos * ck[..., 1])
-        psi = th + phi[None, :, None]
-        ux = np.broadcast_to(np.cos(psi), cx.shape)
-        uy = np.broadcast_to(np.sin(psi), cx.shape)
-        sa_ = np.broadcast_to(sa[None, :, None], cx.shape)
-        sc_ = np.broadcast_to(sc[None, :, None], cx.shape)
-        tk = np.broadcast_to(np.arange(T)[:, None, None], cx.shape)
-        # window of cells around each centre
-        h = int(np.ceil(self.config.truncate * max(sa.max(), sc.max()) / grid.cell))
+        # robot position that puts the detected corner on map corner m, (T, M)
+        cx = self.map_corners[None, :, 0] - (cos * ck[0] - sin * ck[1])
+        cy = self.map_corners[None, :, 1] - (sin * ck[0] + cos * ck[1])
+        ux = np.broadcast_to(np.cos(th + phi), cx.shape)
+        uy = np.broadcast_to(np.sin(th + phi), cx.shape)
+        tk = np.broadcast_to(np.arange(T)[:, None], cx.shape)
+        h = int(np.ceil(self.config.truncate * max(sa, sc) / grid.cell))
         off = np.arange(-h, h + 1)
         # pairs whose Gaussian lies wholly off the grid add nothing: drop them
         span = h * grid.cell
         keep = ((cx > grid.x0 - span) & (cx < grid.x0 + grid.nx * grid.cell + span)
                 & (cy > grid.y0 - span) & (cy < grid.y0 + grid.ny * grid.cell + span))
         flat = lambda a: a[keep][:, None, None]  # noqa: E731 - (pairs, 1, 1)
-        cx, cy, ux, uy, sa_, sc_, tk = map(flat, (cx, cy, ux, uy, sa_, sc_, tk))
-        ix0 = np.floor((cx - grid.x0) / grid.cell).astype(int)
-        iy0 = np.floor((cy - grid.y0) / grid.cell).astype(int)
-        ix = ix0 + off[None, None, :]  # (pairs, 1, W)
-        iy = iy0 + off[None, :, None]  # (pairs, W, 1)
+        cx, cy, ux, uy, tk = map(flat, (cx, cy, ux, uy, tk))
+        ix = np.floor((cx - grid.x0) / grid.cell).astype(int) + off[None, None, :]  # (pairs, 1, W)
+        iy = np.floor((cy - grid.y0) / grid.cell).astype(int) + off[None, :, None]  # (pairs, W, 1)
         ex = grid.x0 + (ix + 0.5) * grid.cell - cx
         ey = grid.y0 + (iy + 0.5) * grid.cell - cy
-        ea = (ex * ux + ey * uy) / sa_
-        ec = (-ex * uy + ey * ux) / sc_
+        ea = (ex * ux + ey * uy) / sa
+        ec = (-ex * uy + ey * ux) / sc
         g = np.exp(-0.5 * (ea**2 + ec**2))
         inside = (ix >= 0) & (ix < grid.nx) & (iy >= 0) & (iy < grid.ny)
         idx = (tk * grid.ny + iy) * grid.nx + ix
-        idx, g = np.broadcast_arrays(idx, g)
-        inside = np.broadcast_to(inside, g.shape)
-        total = np.bincount(idx[inside], weights=g[inside], minlength=T * grid.ny * grid.nx)
-        out = self.config.floor + total / K
-        return out.reshape(grid.shape)
+        idx, g, inside = np.broadcast_arrays(idx, g, inside)
+        return np.bincount(idx[inside], weights=g[inside], minlength=T * grid.ny * grid.nx)
 
     # -- candidates ---------------------------------------------------------
     def candidates(self, reading, n, rng, heading=None) -> np.ndarray:
