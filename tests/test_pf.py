@@ -161,3 +161,19 @@ def test_generation_follows_the_probability_map():
     uniform = ParticleSet.from_poses(pf.uniform_particles(2000).poses)
     near_u = np.mean(np.hypot(uniform.x - truth[0], uniform.y - truth[1]) < 10)
     assert near > 3 * near_u
+
+
+def test_generation_headings_without_a_compass():
+    """No compass and an unknown start: new particles are drawn over heading bins, not one made-up heading."""
+    models = models_for(WORLD, ("ir", "joist", "light"))
+    pf = ParticleFilter(WORLD, models, WORLD.start, PFConfig(particles=200, unknown_start=True), np.random.default_rng(3))
+    c, scan = _controls_and_scans(1)[0]
+    headings, spread = pf.generation_headings(scan)
+    assert headings.size == 8 and spread == pytest.approx(np.pi / 8)
+    draws = pf.generate(scan, 4000)
+    counts = np.bincount(((draws[:, 2] + np.pi) // (np.pi / 4)).astype(int) % 8, minlength=8)
+    assert counts.max() > 2 * counts.min()  # the map prefers some headings over others
+    # a known start: the particles agree on a heading, which is used
+    known = ParticleFilter(WORLD, models, WORLD.start, PFConfig(particles=200), np.random.default_rng(3))
+    h, s = known.generation_headings(scan)
+    assert h.size == 1 and abs(h[0] - WORLD.start[2]) < 0.05 and s < 0.1

@@ -228,62 +228,78 @@ class ParticleFilter:
         xy = self._free[idx] + self.rng.uniform(-cell / 2, cell / 2, (n, 2))
         return ParticleSet(xy[:, 0], xy[:, 1], self.rng.uniform(-np.pi, np.pi, n))
 
-    def probability_map(self, scan, heading=None, rule: str | None = None):
+    def probability_map(self, scan, headings=None, rule: str | None = None):
         """The fused probability map of ``scan`` over the free cells.
 
         Parameters
         ----------
         scan : Scan
-        heading : float or (F,) array, optional
-            Heading of every cell; by default the compass reading if there
-            is one, else the particles' mean heading.
+        headings : float or (H,) array, optional
+            Heading(s) to evaluate every cell at; by default
+            :meth:`generation_headings`.
         rule : str, optional
             Fusion rule (default ``config.generation_fusion``).
 
         Returns
         -------
-        cells : (F, 3) ndarray
-            Free-cell poses ``[x, y, heading]``.
-        fused : (F,) ndarray
-            The fused likelihood of each cell (NaN if no sensor spoke).
+        cells : (H * F, 3) ndarray
+            Free-cell poses ``[x, y, heading]``, heading by heading.
+        fused : (H * F,) ndarray
+            The fused likelihood of each pose (NaN if no sensor spoke).
         """
-        if heading is None:
-            heading = self._generation_heading(scan)
-        cells = np.column_stack([self._free, np.broadcast_to(heading, (len(self._free),))])
+        if headings is None:
+            headings, _ = self.generation_headings(scan)
+        headings = np.atleast_1d(np.asarray(headings, dtype=float))
+        f = len(self._free)
+        cells = np.column_stack([np.tile(self._free, (headings.size, 1)), np.repeat(headings, f)])
         per = self._sensor_likelihoods(scan, cells, position_only=True)
         return cells, self._fuse_values(per, len(cells), rule or self.config.generation_fusion)
 
-    def _generation_heading(self, scan) -> float:
+    def generation_headings(self, scan):
+        """Headings to draw new particles at, and the spread to jitter them by (rad).
+
+        The compass reading if there is one (its sigma); else the particles'
+        mean heading if they agree on one (resultant length >= 0.9, their
+        circular spread); else eight heading bins around the circle (half a
+        bin), as after an unknown start without a compass.
+        """
         r = scan.get("compass") if "compass" in self.models else None
         if r is not None:
-            return float(r.data)
-        return circular_mean(self.particles.theta, self.particles.weights())
+            sigma = getattr(getattr(self.models["compass"], "config", None), "sigma", 0.05)
+            return np.array([float(r.data)]), float(sigma)
+        w = self.particles.weights()
+        resultant = float(np.hypot(np.dot(w, np.cos(self.particles.theta)), np.dot(w, np.sin(self.particles.theta))))
+        if resultant >= 0.9:
+            return np.array([circular_mean(self.particles.theta, w)]), float(np.sqrt(-2.0 * np.log(resultant)))
+        bins = 8
+        return -np.pi + (np.arange(bins) + 0.5) * (2 * np.pi / bins), np.pi / bins
 
     def generate(self, scan, n: int) -> np.ndarray:
         """``n`` poses drawn from the fused probability map (§5.2.2.1, App. C.2).
 
-        Cells are drawn with probability proportional to the fused
-        likelihood, jittered inside the cell; headings are the compass
-        reading (or the particles' mean heading) plus the heading noise of
-        the compass. With no sensor speaking, the draws are uniform over the
-        free space.
+        Cells (and headings, see :meth:`generation_headings`) are drawn with
+        probability proportional to the fused likelihood, jittered inside
+        the cell and by the heading spread. With no sensor speaking, the
+        draws are uniform over the free space.
 
         Returns
         -------
         (n, 3) ndarray
         """
         n = check_count(n)
-        heading = self._generation_heading(scan)
-        cells, fused = self.probability_map(scan, heading)
+        headings, spread = self.generation_headings(scan)
+        cells, fused = self.probability_map(scan, headings)
         p = np.where(np.isfinite(fused), np.maximum(fused, 0.0), 0.0)
         if not p.sum() > 0:
             p = np.ones_like(p)
-        idx = self._resample(p, self.rng, n) if n >= 1 else np.zeros(0, dtype=np.intp)
+        idx = self._resample(p, self.rng, n)
         self.rng.shuffle(idx)
         cell = self.config.generation_cell
         xy = cells[idx, :2] + self.rng.uniform(-cell / 2, cell / 2, (n, 2))
-        sigma = getattr(getattr(self.models.get("compass"), "config", None), "sigma", 0.05)
-        th = heading + sigma * self.rng.standard_normal(n)
+        if headings.size > 1:
+            th = cells[idx, 2] + self.rng.uniform(-spread, spread, n)
+        else:
+            th = cells[idx, 2] + spread * self.rng.standard_normal(n)
         return np.column_stack([xy, wrap_angle(th)])
 
     # -- weighting ----------------------------------------------------------

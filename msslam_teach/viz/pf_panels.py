@@ -249,6 +249,10 @@ def plot_cloud(pf, scan, truth=None, ax=None, title=None):
     """The filter's particles over its fused probability map of ``scan`` (Figs. 5.13–5.15, C.3)."""
     ax = _axes(ax)
     cells, fused = pf.probability_map(scan)
+    f = len(pf._free)
+    if fused is not None and fused.size > f:  # several headings: the best one per cell
+        fused = np.nanmax(fused.reshape(-1, f), axis=0) if np.isfinite(fused).any() else fused[:f]
+        cells = cells[:f]
     cell = pf.config.generation_cell
     w, h = pf.world.width, pf.world.height
     nx, ny = int(np.ceil(w / cell)), int(np.ceil(h / cell))
