@@ -183,3 +183,16 @@ def test_memoryless_additive_mode_with_the_encoder_ring():
     assert np.median(e) < 5.0
     algo = r.extras["algorithm"]
     assert set(algo.last_maps) == {"ir", "joist", "light", "encoder"}
+
+
+def test_kidnapped_robot_is_found_again_with_a_little_uniform_mass():
+    # carried from route step 10 to step 42; heading bins and the compass let the
+    # filter re-find the heading as well as the position
+    errs = {}
+    for mix in (1e-3, 0.0):
+        r = simulate_run("default", ("ir", "joist", "light", "compass"), 0, "grid", kidnap=(10, 42),
+                         method_options={"heading_bins": 12, "uniform_mix": mix})
+        errs[mix] = _errors(r)
+    assert errs[1e-3][10] > 50 and errs[0.0][10] > 50  # the jump itself
+    assert np.all(errs[1e-3][15:] < 5.0)  # found again within a few steps
+    assert np.median(errs[0.0][15:]) > 30.0  # without it the belief never looks there
