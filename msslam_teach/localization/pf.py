@@ -35,7 +35,7 @@ from msslam_teach.localization.estimates import ESTIMATORS, circular_mean, extra
 from msslam_teach.localization.fusion import RULES, check_weights, fuse, fuse_log
 from msslam_teach.localization.kidnap import KidnapConfig, KidnapDetector, cloud_likelihood
 from msslam_teach.localization.motion import MotionNoise, predict_known_heading, predict_with_heading
-from msslam_teach.localization.particles import ParticleSet, ResamplingPolicy, check_count, filter_weights, get_resampler
+from msslam_teach.localization.particles import ParticleSet, ResamplingPolicy, check_count, effective_sample_size, filter_weights, get_resampler
 from msslam_teach.world.geometry import wrap_angle
 
 WEIGHT_SENSORS = ("ir", "joist", "light", "compass")
@@ -383,7 +383,8 @@ class ParticleFilter:
         p.log_w = filter_weights(p.log_w, ll, resampled=False, memory=cfg.resampling.memory)
         if not np.isfinite(p.log_w).any():
             p.log_w = np.zeros(p.n)  # every particle impossible: start the weights afresh
-        ess = p.effective_sample_size()
+        weights = p.weights()
+        ess = effective_sample_size(weights)
         # the estimate comes from the weighted cloud, before resampling adds its noise
         self._estimate = None if kidnapped else extract_estimate(p, cfg.estimate, rng=self.rng)
         if kidnapped:
@@ -392,7 +393,7 @@ class ParticleFilter:
         else:
             resampled = cfg.resampling.should_resample(t + 1, p)
             if resampled:
-                self.particles = p = p.take(self._resample(p.weights(), self.rng))
+                self.particles = p = p.take(self._resample(weights, self.rng))
             if cfg.injection > 0 and self.spread() > cfg.injection_spread:
                 k = int(round(cfg.injection * p.n))
                 if k:
