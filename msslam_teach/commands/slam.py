@@ -23,17 +23,18 @@ def add_arguments(p):
     p.add_argument("--fusion", default=None, help="fusion rule: product (default), sum (the thesis'), mean, median")
     p.add_argument("--estimate", default="kmeans", help="estimate: kmeans (thesis), kmeans_merged, best, mean, weighted_mean")
     p.add_argument("--association", default="thresholds", help="IR data association: thresholds (thesis), mahalanobis")
+    p.add_argument("--resampling", default=None, help="when to resample: every (thesis, default), ess, ess:FRACTION, interval:STEPS")
     p.add_argument("--fail", action="append", metavar="SENSOR@STEP", help="make a sensor fail from a step (ir@40) or for a window (ir@40-60)")
     p.add_argument("--kidnap", type=int, metavar="STEP", help="carry the robot half the route ahead before this step and detect/recover")
     add_json(p)
 
 
 def slam_run(map="default", sensors="ir,joist,light", seed=0, particles=100, fusion=None, estimate="kmeans", association="thresholds",
-             failures=None, kidnap_step=None):
+             failures=None, kidnap_step=None, resampling=None):
     """Run FastSLAM once with command-line settings; returns ``(SlamRun, config dict)``."""
     from msslam_teach.commands.localize import kidnap_for
     from msslam_teach.experiments.simulate import parse_sensors
-    from msslam_teach.slam.experiments import DEFAULT_FUSION, SlamExperiment, run_experiment
+    from msslam_teach.slam.experiments import DEFAULT_FUSION, SlamExperiment, parse_resampling, run_experiment
     from msslam_teach.slam.landmarks import LandmarkConfig
 
     names = parse_sensors(sensors)
@@ -48,16 +49,21 @@ def slam_run(map="default", sensors="ir,joist,light", seed=0, particles=100, fus
         if s not in names:
             raise ValueError(f"--fail {s}@...: {s} is not among the sensors ({','.join(names) or 'none'})")
     exp = SlamExperiment("cli", "command line", names, failures=failures, kidnap=kidnap)
-    run = run_experiment(exp, seed, particles, fusion or DEFAULT_FUSION, map, estimate=estimate, landmarks=LandmarkConfig(association=association))
+    extra = {}
+    policy = parse_resampling(resampling)
+    if policy is not None:
+        extra["resampling"] = policy
+    run = run_experiment(exp, seed, particles, fusion or DEFAULT_FUSION, map, estimate=estimate, landmarks=LandmarkConfig(association=association), **extra)
     config = {"command": "slam", "map": map if isinstance(map, str) else "custom", "sensors": list(names), "seed": seed, "particles": particles,
               "fusion": fusion or DEFAULT_FUSION, "estimate": estimate, "association": association,
-              "failures": {k: list(v) for k, v in failures.items()}, "kidnap": None if kidnap is None else list(kidnap)}
+              "failures": {k: list(v) for k, v in failures.items()}, "kidnap": None if kidnap is None else list(kidnap),
+              "resampling": resampling or "every"}
     return run, config
 
 
 def run(args) -> int:
     slam_run_, config = slam_run(args.map, args.sensors, args.seed, args.particles, args.fusion, args.estimate, args.association,
-                                 parse_failures(args.fail), args.kidnap)
+                                 parse_failures(args.fail), args.kidnap, args.resampling)
     out = {"config": config}
     out.update(slam_run_.metrics)
     slam = slam_run_.slam

@@ -23,6 +23,7 @@ def add_arguments(p):
     p.add_argument("--fusion", default=None, help="fusion rule: product (default), sum (the thesis'), mean, median")
     p.add_argument("--estimate", default="kmeans", help="estimate: kmeans (thesis), kmeans_merged, best, mean, weighted_mean")
     p.add_argument("--map", default="default", help="default, tight, rotated, or a JSON map file")
+    p.add_argument("--resampling", default=None, help="when to resample: every (thesis, default), ess, ess:FRACTION, interval:STEPS")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")
     p.add_argument("--progress", action="store_true", help="show progress bars")
     add_json(p)
@@ -31,7 +32,7 @@ def add_arguments(p):
 def run(args) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
-    from msslam_teach.slam.experiments import DEFAULT_FUSION, TABLES, kidnap_trials, table
+    from msslam_teach.slam.experiments import DEFAULT_FUSION, TABLES, kidnap_trials, parse_resampling, table
 
     if args.name not in TABLES and args.name != "kidnap":
         raise ValueError(f"unknown table {args.name!r}; expected one of {', '.join(TABLES)} or kidnap")
@@ -40,19 +41,24 @@ def run(args) -> int:
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
     fusion = args.fusion or DEFAULT_FUSION
+    extra = {"estimate": args.estimate}
+    policy = parse_resampling(args.resampling)
+    if policy is not None:
+        extra["resampling"] = policy
     pool = ProcessPoolExecutor(max_workers=args.workers or min(4, os.cpu_count() or 1))
     try:
         if args.name == "kidnap":
-            out = kidnap_trials(args.seeds, args.particles, fusion, executor=pool, progress=args.progress, estimate=args.estimate)
+            out = kidnap_trials(args.seeds, args.particles, fusion, executor=pool, progress=args.progress, **extra)
             out["config"]["command"] = "table kidnap"
             if not args.json:
                 out = {k: v for k, v in out.items() if k != "rows"}
             emit(out, args.json, title=f"kidnapped robot (Fig. C.3) over {args.seeds} seeds")
             return 0
-        out = table(args.name, args.seeds, args.particles, fusion, args.map, executor=pool, progress=args.progress, estimate=args.estimate)
+        out = table(args.name, args.seeds, args.particles, fusion, args.map, executor=pool, progress=args.progress, **extra)
     finally:
         pool.shutdown()
     out["config"]["command"] = f"table {args.name}"
+    out["config"]["resampling"] = args.resampling or "every"
     if args.json:
         emit(out, True)
     else:

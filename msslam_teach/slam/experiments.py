@@ -149,6 +149,25 @@ FIGURES = {
 are :func:`msslam_teach.slam.training.train_joist_map_from_slam`."""
 
 
+def parse_resampling(spec):
+    """``"every"``, ``"ess"``, ``"ess:0.3"`` or ``"interval:3"`` → a :class:`ResamplingPolicy` (None stays None)."""
+    from msslam_teach.localization.particles import ResamplingPolicy
+
+    if spec is None or isinstance(spec, ResamplingPolicy):
+        return spec
+    mode, _, arg = str(spec).partition(":")
+    try:
+        if mode == "every" and not arg:
+            return ResamplingPolicy("every")
+        if mode == "ess":
+            return ResamplingPolicy("ess", ess_fraction=float(arg) if arg else 0.5)
+        if mode == "interval" and arg:
+            return ResamplingPolicy("interval", interval=int(arg))
+    except ValueError as exc:
+        raise ValueError(f"resampling {spec!r}: {exc}") from None
+    raise ValueError(f"resampling {spec!r}: expected every, ess, ess:FRACTION or interval:STEPS")
+
+
 def experiment_names() -> list:
     return sorted({e.name for rows in TABLES.values() for e in rows} | {"kidnap"})
 
@@ -357,3 +376,37 @@ def kidnap_trials(seeds=20, particles: int = 100, fusion: str = DEFAULT_FUSION, 
         out["steps_to_detect"] = summarize([r["steps_to_detect"] for r in rec])
         out["steps_to_converge"] = summarize([r["steps_to_converge"] for r in rec])
     return out
+
+
+@dataclass(frozen=True)
+class MethodTask:
+    """Picklable ``seed -> metrics`` of any registered method on the simulated route."""
+
+    method: str
+    sensors: tuple = ("ir",)
+    map: str = "default"
+    options: dict = field(default_factory=dict)
+
+    def __call__(self, seed: int) -> dict:
+        return dict(simulate_run(self.map, self.sensors, seed, self.method, method_options=dict(self.options)).metrics)
+
+
+def ekf_comparison(seeds=10, executor=None, progress: bool = False, **fastslam_options) -> dict:
+    """FastSLAM against EKF-SLAM on the same IR corners and the same seeds (thesis Ch. 6, "Why FastSLAM?").
+
+    Returns
+    -------
+    dict
+        ``fastslam`` and ``ekf_slam`` summaries of MSE and max error, the
+        per-seed MSEs, and the paired difference ``fastslam - ekf_slam``.
+    """
+    seed_list = list(range(int(seeds))) if isinstance(seeds, (int, np.integer)) else [int(s) for s in seeds]
+    fs = sweep(MethodTask("slam", ("ir",), options=dict(fastslam_options)), seed_list, executor=executor, progress=progress, metrics=["mse", "max_error"])
+    ekf = sweep(MethodTask("ekf_slam", ("ir",)), seed_list, executor=executor, progress=progress, metrics=["mse", "max_error"])
+    return {
+        "seeds": seed_list,
+        "fastslam": fs.summary,
+        "ekf_slam": ekf.summary,
+        "values": {"fastslam": fs.values("mse").tolist(), "ekf_slam": ekf.values("mse").tolist()},
+        "fastslam_minus_ekf": paired_difference(fs.values("mse"), ekf.values("mse")),
+    }
