@@ -342,11 +342,17 @@ def convergence_movie(seed: int = 0, steps: int = 20, particles: int = 100, sens
     rec = Recorder(mode="movie", every=every, figsize=(4.5, 4.5))
     rec.subscribe(MapView(world))
     sim = Simulator(world, SimConfig(sensors=tuple(sensors) + tuple(s for s in ("gyro", "encoder") if s not in sensors)), seed=seed)
-    rng = np.random.default_rng(seed)
+    # the filter's generator as simulate_run makes it, so seed k here is seed k of a sweep
+    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0].spawn(1)[0])
     pf = make_pf(world, world.start, tuple(sensors), rng, recorder=rec, particles=particles, unknown_start=True)
     rec.add("particles", pf.particles.poses)
     rec.step()  # the first frame: the particles spread over the free space
+    import matplotlib.pyplot as plt
+
+    open_before = set(plt.get_fignums())
     run(pf, sim, recorder=rec, max_steps=steps)
+    for num in set(plt.get_fignums()) - open_before:  # the runner's final figure: the movie is the output
+        plt.close(num)
     return rec
 
 
