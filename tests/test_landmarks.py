@@ -128,12 +128,14 @@ def test_landmark_missed_too_often_is_removed():
     poses = np.array([[0.0, 0.0, 0.0], [0.0, 0.0, 0.0]])
     maps.observe(poses, np.array([[30.0, 0.1]]))  # seen once
     scan = RangeScan(np.array([-0.5, 0.0, 0.1, 0.5]), np.full(4, 80.0), 100.0)  # the beams reach past it: it should be seen
-    removed = []
-    for _ in range(4):
+    removed, expected = [], []
+    for _ in range(5):
         obs = maps.observe(poses, np.zeros((0, 2)), scan=scan)
-        removed.append(obs.removed[0])
-        assert obs.expected[0] == (1 if sum(removed) == 0 or removed[-1] else 0)
-    assert removed == [0, 0, 0, 1]  # missed 4 > seen 1 + margin 3 - 1... removed on the 4th miss
+        removed.append(int(obs.removed[0]))
+        expected.append(int(obs.expected[0]))
+    # removed once misses (4) reach sightings (1) + margin (3); then nothing is left to expect
+    assert removed == [0, 0, 0, 1, 0]
+    assert expected == [1, 1, 1, 1, 0]
     assert maps.counts().tolist() == [0, 0]
 
 
