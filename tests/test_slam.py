@@ -219,3 +219,16 @@ def test_slam_panels_draw_and_the_widget_drives_them():
     w.children[4].value = 20
     assert w.kwargs["ir"] is False and w.kwargs["particles"] == 20
     plt.close("all")
+
+
+def test_recorder_sees_particles_and_landmarks_without_changing_the_run():
+    from msslam_teach.slam.experiments import FIGURES, run_experiment
+    from msslam_teach.viz import MapView, Recorder
+
+    rec = Recorder("movie", every=16)
+    rec.subscribe(MapView(WORLD))
+    with_rec = run_experiment(FIGURES["6.7"], 2, particles=40, recorder=rec)
+    plain = run_experiment(FIGURES["6.7"], 2, particles=40)
+    np.testing.assert_array_equal(with_rec.estimates, plain.estimates)
+    assert len(rec.history["particles"]) == 64 and rec.history["particles"][-1].shape == (40, 3)
+    assert len(rec.history["landmarks"]) == 64 and len(rec.frames) == 4

@@ -245,6 +245,8 @@ def run_experiment(experiment: SlamExperiment, seed: int = 0, particles: int = 1
         monitor = KidnapMonitor(kidnap_config)
         all_hooks.append(monitor)
     opts["hooks"] = all_hooks
+    if recorder is not None:
+        opts["recorder"] = recorder  # the filter adds particles and landmarks, the runner estimates and truth
     result = simulate_run(map, experiment.sensors, seed, "slam", noise=noise, failures=dict(experiment.failures), kidnap=experiment.kidnap,
                           recorder=recorder, progress=progress, method_options=opts)
     metrics = dict(result.metrics)
