@@ -96,3 +96,20 @@ def test_merged_estimate_ignores_negligible_strays_only():
     assert np.isclose(total.min(), 1 / 200) and labels[0] != labels[1]
     np.testing.assert_allclose(kmeans_pose(q, rng=0, merge_distance=12.0)[:2], weighted_mean_pose(rest)[:2], atol=0.2)
     assert weighted_mean_pose(q)[0] > weighted_mean_pose(rest)[0] + 0.2  # the plain weighted mean is pulled
+
+
+def test_large_clouds_cluster_on_a_subsample_with_the_same_answer():
+    rng = np.random.default_rng(9)
+    n_big, n_small = 21_000, 9_000
+    xy = np.vstack([rng.normal([20.0, 20.0], 1.5, (n_big, 2)), rng.normal([80.0, 70.0], 1.5, (n_small, 2))])
+    p = ParticleSet(xy[:, 0], xy[:, 1], np.zeros(n_big + n_small))
+    labels, total = kmeans_clusters(p, 3, rng=1, max_points=2000)
+    assert labels.shape == (30_000,) and np.isclose(total.sum(), 1.0)
+    # every particle of one group shares the label of its group's first particle's group
+    assert len(set(labels[:n_big]) & set(labels[n_big:])) == 0
+    est = kmeans_pose(p, rng=1, merge_distance=10.0)
+    full = xy[:n_big].mean(axis=0)
+    assert np.hypot(*(est[:2] - full)) < 0.05
+    p.log_w[n_big:] = 2.0  # now the small group carries most weight
+    est = kmeans_pose(p, rng=1, merge_distance=10.0)
+    assert np.hypot(est[0] - 80, est[1] - 70) < 0.2

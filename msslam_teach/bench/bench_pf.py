@@ -47,10 +47,11 @@ def step_seconds(n_particles: int, steps, world, repeat: int = 3, **options) -> 
 
 
 def run(quick: bool = False) -> dict:
-    world, steps = recorded_steps(10 if quick else 30)
+    world, steps = recorded_steps(6 if quick else 16)
     counts = (100, 1_000, 10_000, 100_000)
     repeat = 1 if quick else 3
-    t = {n: step_seconds(n, steps if n < 100_000 else steps[: max(3, len(steps) // 3)], world, repeat=repeat) for n in counts}
+    # every particle count replays the same steps
+    t = {n: step_seconds(n, steps, world, repeat=repeat) for n in counts}
     t_mean = step_seconds(100, steps, world, repeat=repeat, estimate="weighted_mean")
     # the fixed per-step cost that does not depend on the particles: corner extraction
     ir = make_pf(world, world.start, ("ir",), np.random.default_rng(0)).models["ir"]

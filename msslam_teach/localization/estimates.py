@@ -16,9 +16,9 @@ from __future__ import annotations
 import warnings
 
 import numpy as np
-from scipy.cluster.vq import kmeans2
+from scipy.cluster.vq import kmeans2, vq
 
-from msslam_teach.localization.particles import ParticleSet
+from msslam_teach.localization.particles import ParticleSet, systematic_resample, weighted_sum
 
 
 def circular_mean(angles, weights=None) -> float:
@@ -29,8 +29,8 @@ def circular_mean(angles, weights=None) -> float:
     """
     a = np.asarray(angles, dtype=float)
     w = np.ones_like(a) if weights is None else np.asarray(weights, dtype=float)
-    s = float(np.dot(w, np.sin(a)))
-    c = float(np.dot(w, np.cos(a)))
+    s = weighted_sum(w, np.sin(a))
+    c = weighted_sum(w, np.cos(a))
     if abs(s) < 1e-12 and abs(c) < 1e-12:
         return float(a[0])
     return float(np.arctan2(s, c))
@@ -50,11 +50,17 @@ def mean_pose(particles: ParticleSet) -> np.ndarray:
 def weighted_mean_pose(particles: ParticleSet) -> np.ndarray:
     """The weighted mean pose, weights from the normalised log-weights."""
     w = particles.weights()
-    return np.array([np.dot(w, particles.x), np.dot(w, particles.y), circular_mean(particles.theta, w)])
+    return np.array([weighted_sum(w, particles.x), weighted_sum(w, particles.y), circular_mean(particles.theta, w)])
 
 
-def kmeans_clusters(particles: ParticleSet, k: int = 3, rng=None, iterations: int = 10):
+def kmeans_clusters(particles: ParticleSet, k: int = 3, rng=None, iterations: int = 10, max_points: int = 4000):
     """Cluster the particle positions with SciPy's k-means (``kmeans2``, k-means++ start).
+
+    Clouds larger than ``max_points`` are clustered on a weight-proportional
+    (systematic) subsample of ``max_points`` particles; every particle then
+    joins its nearest centroid (``scipy.cluster.vq.vq``). That keeps the cost
+    linear in the number of particles with a small constant, and the
+    centroids are those of the weighted cloud up to the subsample's noise.
 
     Parameters
     ----------
@@ -65,6 +71,8 @@ def kmeans_clusters(particles: ParticleSet, k: int = 3, rng=None, iterations: in
         Seeds the k-means++ initialisation; same seed, same clusters.
     iterations : int
         k-means iterations.
+    max_points : int
+        Largest cloud clustered directly.
 
     Returns
     -------
@@ -92,13 +100,23 @@ def kmeans_clusters(particles: ParticleSet, k: int = 3, rng=None, iterations: in
             # k-means++ divides by zero when there are fewer distinct points
             # than clusters; then start from random particles instead
             warnings.filterwarnings("error", category=RuntimeWarning)
+            data = xy
+            if particles.n > max_points:
+                data = xy[systematic_resample(w, rng, max_points)]
             try:
-                _, labels = kmeans2(xy, k, iter=iterations, minit="++", rng=rng, check_finite=False)
+                centroids, labels = kmeans2(data, k, iter=iterations, minit="++", rng=rng, check_finite=False)
             except (RuntimeWarning, ValueError):
-                _, labels = kmeans2(xy, k, iter=iterations, minit="points", rng=rng, check_finite=False)
-    used, labels = np.unique(labels, return_inverse=True)
+                centroids, labels = kmeans2(data, k, iter=iterations, minit="points", rng=rng, check_finite=False)
+        if data is not xy:
+            labels, _ = vq(xy, centroids, check_finite=False)
+    labels = np.asarray(labels, dtype=np.intp)
+    counts = np.bincount(labels)
+    used = np.flatnonzero(counts)  # drop the empty clusters, relabel 0 .. K-1
+    remap = np.zeros(counts.size, dtype=np.intp)
+    remap[used] = np.arange(used.size)
+    labels = remap[labels]
     total = np.bincount(labels, weights=w, minlength=used.size)
-    return labels.astype(np.intp), total
+    return labels, total
 
 
 def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: float = 0.0) -> np.ndarray:
@@ -161,8 +179,8 @@ def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: fl
         w = np.ones(int(members.sum()))
     w = w / w.sum()
     return np.array([
-        np.dot(w, particles.x[members]),
-        np.dot(w, particles.y[members]),
+        weighted_sum(w, particles.x[members]),
+        weighted_sum(w, particles.y[members]),
         circular_mean(particles.theta[members], w),
     ])
 

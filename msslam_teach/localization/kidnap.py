@@ -23,6 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from msslam_teach.localization.particles import weighted_sum
+
 
 @dataclass(frozen=True)
 class KidnapConfig:
@@ -102,7 +104,7 @@ def cloud_likelihood(weights, likelihoods) -> float:
     ws = w[ok].sum()
     if ws <= 0:
         return float("nan")
-    return float(np.dot(w[ok], lk[ok]) / ws)
+    return weighted_sum(w[ok], lk[ok]) / ws
 
 
 class KidnapDetector:

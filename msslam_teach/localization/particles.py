@@ -217,6 +217,16 @@ def normalized_weights(log_w) -> np.ndarray:
     return w / w.sum()
 
 
+def weighted_sum(weights, values) -> float:
+    """``Σ w_i v_i`` without BLAS.
+
+    ``numpy.dot`` hands long vectors to a multi-threaded BLAS, which on a
+    busy machine with few cores costs a hundred times more than the sum
+    itself; ``einsum`` stays in one thread.
+    """
+    return float(np.einsum("i,i->", weights, values))
+
+
 def effective_sample_size(weights) -> float:
     """Kish's effective sample size ``(Σ w)² / Σ w²`` (= ``1 / Σ w²`` if normalised).
 
@@ -226,7 +236,7 @@ def effective_sample_size(weights) -> float:
     """
     w = _check_weights(weights)
     s = w.sum()
-    return float(s * s / np.dot(w, w))
+    return float(s * s / weighted_sum(w, w))
 
 
 def _check_weights(weights) -> np.ndarray:
@@ -449,6 +459,7 @@ __all__ = [
     "check_count",
     "normalized_weights",
     "effective_sample_size",
+    "weighted_sum",
     "multinomial_resample",
     "stratified_resample",
     "systematic_resample",

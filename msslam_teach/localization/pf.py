@@ -35,7 +35,7 @@ from msslam_teach.localization.estimates import ESTIMATORS, circular_mean, extra
 from msslam_teach.localization.fusion import RULES, check_weights, fuse, fuse_log
 from msslam_teach.localization.kidnap import KidnapConfig, KidnapDetector, cloud_likelihood
 from msslam_teach.localization.motion import MotionNoise, predict_known_heading, predict_with_heading
-from msslam_teach.localization.particles import ParticleSet, ResamplingPolicy, check_count, effective_sample_size, filter_weights, get_resampler
+from msslam_teach.localization.particles import ParticleSet, ResamplingPolicy, check_count, effective_sample_size, filter_weights, get_resampler, weighted_sum
 from msslam_teach.world.geometry import wrap_angle
 
 WEIGHT_SENSORS = ("ir", "joist", "light", "compass")
@@ -268,7 +268,7 @@ class ParticleFilter:
             sigma = getattr(getattr(self.models["compass"], "config", None), "sigma", 0.05)
             return np.array([float(r.data)]), float(sigma)
         w = self.particles.weights()
-        resultant = float(np.hypot(np.dot(w, np.cos(self.particles.theta)), np.dot(w, np.sin(self.particles.theta))))
+        resultant = float(np.hypot(weighted_sum(w, np.cos(self.particles.theta)), weighted_sum(w, np.sin(self.particles.theta))))
         if resultant >= 0.9:
             return np.array([circular_mean(self.particles.theta, w)]), float(np.sqrt(-2.0 * np.log(resultant)))
         bins = 8
@@ -424,8 +424,8 @@ class ParticleFilter:
         """Weighted RMS distance of the particles from their weighted mean (in)."""
         p = self.particles
         w = p.weights()
-        mx, my = np.dot(w, p.x), np.dot(w, p.y)
-        return float(np.sqrt(np.dot(w, (p.x - mx) ** 2 + (p.y - my) ** 2)))
+        mx, my = weighted_sum(w, p.x), weighted_sum(w, p.y)
+        return float(np.sqrt(weighted_sum(w, (p.x - mx) ** 2 + (p.y - my) ** 2)))
 
     def estimate(self) -> np.ndarray:
         """The pose estimate ``[x, y, theta]`` by ``config.estimate`` (always finite)."""
