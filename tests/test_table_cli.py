@@ -83,3 +83,15 @@ def test_light_on_a_map_without_beacon_is_a_clear_error(tmp_path, capsys):
     save_map_file(map_from_dict(data), path)
     assert main(["slam", "--map", str(path), "--sensors", "ir,light"]) == 2
     assert "beacon" in capsys.readouterr().err
+
+
+def test_resampling_specs_parse_and_bad_ones_are_named():
+    from msslam_teach.slam.experiments import parse_resampling
+
+    p = parse_resampling("interval:3:0.5")
+    assert (p.mode, p.interval, p.memory) == ("interval", 3, 0.5)
+    assert parse_resampling("ess:0.3").ess_fraction == 0.3
+    assert parse_resampling("every").mode == "every" and parse_resampling(None) is None
+    for bad in ("interval:0", "sometimes", "ess:2"):
+        with pytest.raises(ValueError, match="resampling"):
+            parse_resampling(bad)

@@ -23,7 +23,7 @@ def add_arguments(p):
     p.add_argument("--fusion", default=None, help="fusion rule: product (default), sum (the thesis'), mean, median")
     p.add_argument("--estimate", default="kmeans", help="estimate: kmeans (thesis), kmeans_merged, best, mean, weighted_mean")
     p.add_argument("--association", default="thresholds", help="IR data association: thresholds (thesis), mahalanobis")
-    p.add_argument("--resampling", default=None, help="when to resample: every (thesis, default), ess, ess:FRACTION, interval:STEPS")
+    p.add_argument("--resampling", default=None, help="when to resample: every (thesis, default), ess, ess:FRACTION, interval:STEPS[:MEMORY] (weight filter, eq. 5.4 / IIR)")
     p.add_argument("--fail", action="append", metavar="SENSOR@STEP", help="make a sensor fail from a step (ir@40) or for a window (ir@40-60)")
     p.add_argument("--kidnap", type=int, metavar="STEP", help="carry the robot half the route ahead before this step and detect/recover")
     add_json(p)

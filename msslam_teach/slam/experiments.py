@@ -150,7 +150,12 @@ are :func:`msslam_teach.slam.training.train_joist_map_from_slam`."""
 
 
 def parse_resampling(spec):
-    """``"every"``, ``"ess"``, ``"ess:0.3"`` or ``"interval:3"`` → a :class:`ResamplingPolicy` (None stays None)."""
+    """``"every"``, ``"ess"``, ``"ess:0.3"``, ``"interval:3"`` or ``"interval:3:0.5"`` → a :class:`ResamplingPolicy`.
+
+    The optional third part of ``interval`` is the weight filter's memory:
+    1 (default) accumulates the likelihoods as thesis eq. 5.4, less than 1
+    is the IIR low-pass of §6.1.2. None stays None.
+    """
     from msslam_teach.localization.particles import ResamplingPolicy
 
     if spec is None or isinstance(spec, ResamplingPolicy):
@@ -162,10 +167,11 @@ def parse_resampling(spec):
         if mode == "ess":
             return ResamplingPolicy("ess", ess_fraction=float(arg) if arg else 0.5)
         if mode == "interval" and arg:
-            return ResamplingPolicy("interval", interval=int(arg))
+            steps, _, memory = arg.partition(":")
+            return ResamplingPolicy("interval", interval=int(steps), memory=float(memory) if memory else 1.0)
     except ValueError as exc:
         raise ValueError(f"resampling {spec!r}: {exc}") from None
-    raise ValueError(f"resampling {spec!r}: expected every, ess, ess:FRACTION or interval:STEPS")
+    raise ValueError(f"resampling {spec!r}: expected every, ess, ess:FRACTION, interval:STEPS or interval:STEPS:MEMORY")
 
 
 def experiment_names() -> list:
