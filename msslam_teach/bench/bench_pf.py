@@ -32,11 +32,11 @@ def recorded_steps(n_steps: int, seed: int = 0):
     return world, out
 
 
-def step_seconds(n_particles: int, steps, world, repeat: int = 3, **options) -> float:
+def step_seconds(n_particles: int, steps, world, repeat: int = 3, sensors=SENSORS, **options) -> float:
     """Median over ``repeat`` rounds of the mean time of one ``step`` + ``estimate``."""
     times = []
     for r in range(repeat + 1):  # the first round warms up
-        pf = make_pf(world, world.start, SENSORS, np.random.default_rng(r), particles=n_particles, **options)
+        pf = make_pf(world, world.start, sensors, np.random.default_rng(r), particles=n_particles, **options)
         t0 = time.perf_counter()
         for control, scan in steps:
             pf.step(control, scan)
@@ -53,6 +53,7 @@ def run(quick: bool = False) -> dict:
     # every particle count replays the same steps
     t = {n: step_seconds(n, steps, world, repeat=repeat) for n in counts}
     t_mean = step_seconds(100, steps, world, repeat=repeat, estimate="weighted_mean")
+    t_no_ir = step_seconds(100, steps, world, repeat=repeat, sensors=("joist", "light", "compass", "gyro", "encoder"))
     # the fixed per-step cost that does not depend on the particles: corner extraction
     ir = make_pf(world, world.start, ("ir",), np.random.default_rng(0)).models["ir"]
     readings = [scan.get("ir") for _, scan in steps]
@@ -66,6 +67,7 @@ def run(quick: bool = False) -> dict:
         "step_seconds": {str(n): t[n] for n in counts},
         "steps_per_second_100": 1.0 / t[100],
         "steps_per_second_100_weighted_mean_estimate": 1.0 / t_mean,
+        "steps_per_second_100_without_ir": 1.0 / t_no_ir,
         "ir_corner_extraction_seconds": t_corners,
         "share_of_100_particle_step_in_corner_extraction": t_corners / t[100],
         "ratio_1e4_over_1e2": t[10_000] / t[100],
