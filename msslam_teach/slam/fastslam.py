@@ -79,6 +79,10 @@ class FastSLAMConfig:
         sliding window) or ``window`` (the thesis' angle test).
     start_sigma_xy, start_sigma_theta : float
         Spread of the particles around the known start, in and rad.
+    estimate_before_resampling : bool
+        Read the estimate off the weighted particles before resampling
+        (resampling only adds noise), instead of after it as in thesis
+        Fig. 6.3.
     """
 
     particles: int = 100
@@ -93,6 +97,7 @@ class FastSLAMConfig:
     corner_method: str = "split_merge"
     start_sigma_xy: float = 0.0
     start_sigma_theta: float = 0.0
+    estimate_before_resampling: bool = False
 
     def __post_init__(self):
         p = self.particles
@@ -253,9 +258,12 @@ class FastSLAM:
         for hook in self.hooks:
             hook(self, control, scan)
         self._resampled = False
+        if self.config.estimate_before_resampling:
+            self._estimate = extract_estimate(self.particles, self.config.estimate, rng=self._estimate_rng)
         if self.config.resampling.should_resample(self.steps, self.particles):
             self.resample()
-        self._estimate = extract_estimate(self.particles, self.config.estimate, rng=self._estimate_rng)
+        if not self.config.estimate_before_resampling:
+            self._estimate = extract_estimate(self.particles, self.config.estimate, rng=self._estimate_rng)
         if self.recorder is not None:
             self.recorder.add("particles", self.particles.poses)
             ir = self.sensors.get("ir")
