@@ -64,6 +64,7 @@ class History:
         self.steps = 0
         self.slam = None
         self.scans: list = []
+        self._this_step: set = set()
 
     # the FastSLAM hook side
     def attach(self, slam) -> None:
@@ -76,17 +77,22 @@ class History:
     # the recorder side
     def add(self, kind: str, data) -> None:
         self.data[kind].append(data.copy() if isinstance(data, np.ndarray) else data)
+        self._this_step.add(kind)
         if self.inner is not None:
             self.inner.add(kind, data)
 
     def step(self) -> None:
+        """End of a step: store what the filter did not report itself this step, then pass the step on."""
         slam = self.slam
         if slam is not None:
-            self.add("particles", slam.particles.poses)
+            if "particles" not in self._this_step:
+                self.add("particles", slam.particles.poses)
+            if "landmarks" not in self._this_step:
+                ir = slam.sensors.get("ir")
+                maps = getattr(ir, "maps", None)
+                self.add("landmarks", maps.landmarks(int(np.argmax(slam.particles.log_w))) if maps is not None else np.zeros((0, 2)))
             self.add("log_weights", slam.particles.log_w.copy())
-            ir = slam.sensors.get("ir")
-            maps = getattr(ir, "maps", None)
-            self.add("landmarks", maps.landmarks(int(np.argmax(slam.particles.log_w))) if maps is not None else np.zeros((0, 2)))
+        self._this_step = set()
         self.steps += 1
         if self.inner is not None:
             self.inner.step()
@@ -917,6 +923,92 @@ def plot_training(result, world="default"):
     d.legend(fontsize=7)
     fig.tight_layout()
     return fig
+
+
+# -- EKF-SLAM against FastSLAM (§2.1.3.1, Ch. 6) -----------------------------------------------
+def run_ekf_slam(seed: int = 0, map="default", **options) -> BookRun:
+    """The library's EKF-SLAM (``--method ekf_slam``) on the IR corners of the simulated route, as a :class:`BookRun`."""
+    from msslam_teach.experiments.simulate import simulate_run
+
+    world = load_map(map)
+    result = simulate_run(world, ("ir",), int(seed), "ekf_slam", method_options=dict(options))
+    run = book_run(result, "EKF-SLAM", world, ("ir",))
+    run.seed = int(seed)
+    return run
+
+
+def plot_ekf_comparison(ekf: BookRun, fast: BookRun, sigma: float = 2.0):
+    """EKF-SLAM beside IR-only FastSLAM on the same seed: paths with each one's landmark map, and the errors.
+
+    EKF-SLAM's landmarks get ``sigma``-σ ellipses from their 2 × 2 blocks of
+    the joint covariance; FastSLAM's are the heaviest particle's.
+
+    Returns
+    -------
+    Figure
+    """
+    import matplotlib.pyplot as plt
+    from matplotlib.collections import EllipseCollection
+
+    algo = ekf.slam
+    if algo is None or not hasattr(algo, "sigma"):
+        raise ValueError("plot_ekf_comparison needs an EKF-SLAM run (run_ekf_slam)")
+    fig, axes = plt.subplots(1, 3, figsize=(14, 4.4), gridspec_kw={"width_ratios": [1, 1, 1.3]})
+    plot_path(ekf, ax=axes[0], particles=False, landmarks=False, title=f"EKF-SLAM: MSE {ekf.metrics['mse']:.2f} in²")
+    marks = algo.landmarks
+    if len(marks):
+        n = len(marks)
+        idx = 3 + 2 * np.arange(n)
+        blocks = np.empty((n, 2, 2))
+        blocks[:, 0, 0] = algo.sigma[idx, idx]
+        blocks[:, 1, 1] = algo.sigma[idx + 1, idx + 1]
+        blocks[:, 0, 1] = blocks[:, 1, 0] = algo.sigma[idx, idx + 1]
+        vals, vecs = np.linalg.eigh(blocks)
+        width = 2 * sigma * np.sqrt(np.maximum(vals[:, 1], 0))
+        height = 2 * sigma * np.sqrt(np.maximum(vals[:, 0], 0))
+        angle = np.degrees(np.arctan2(vecs[:, 1, 1], vecs[:, 0, 1]))
+        axes[0].add_collection(EllipseCollection(width, height, angle, units="xy", offsets=marks, offset_transform=axes[0].transData,
+                                                 facecolors="none", edgecolors="black", linewidths=1.0))
+        axes[0].plot(marks[:, 0], marks[:, 1], "x", color="black", ms=6, label=f"landmarks ({sigma:g}σ)")
+    axes[0].legend(loc="upper left", fontsize=6)
+    plot_path(fast, ax=axes[1], title=f"FastSLAM, IR only: MSE {fast.metrics['mse']:.2f} in²")
+    axes[2].plot(ekf.errors, label="EKF-SLAM")
+    axes[2].plot(fast.errors, label="FastSLAM (100 particles)")
+    axes[2].set_xlabel("step")
+    axes[2].set_ylabel("position error (in)")
+    axes[2].grid(alpha=0.3)
+    axes[2].legend(fontsize=7)
+    fig.tight_layout()
+    return fig
+
+
+def plot_two_hypotheses(case: dict, ax=None):
+    """The §2.1.3.1 case from :func:`~msslam_teach.slam.ekf_slam.two_hypothesis_case`, drawn along y.
+
+    The weighted particle posterior (histogram) has one mode on each
+    joist; the best single Gaussian (moment-matched, dashed) and the EKF
+    after its linearized update (dotted, unchanged from the prior) put
+    their mass between the joists, where the robot cannot be.
+    """
+    ax = _axes(ax, (7, 3))
+    ys = case["particles"][:, 1]
+    w = case["weights"]
+    lo, hi = case["prior_mean"][1] - 4 * case["prior_sigma"], case["prior_mean"][1] + 4 * case["prior_sigma"]
+    grid = np.linspace(lo, hi, 400)
+    for c in case["modes"]:
+        ax.axvspan(c - 1, c + 1, color="#d9b38c", alpha=0.5, lw=0, zorder=0)
+    ax.hist(ys, bins=np.arange(lo, hi + 0.5, 0.5), weights=w / 0.5, color="tab:purple", alpha=0.8, zorder=2, label="particles, weighted by the joist reading")
+
+    def gauss(mu, sd):
+        return np.exp(-0.5 * ((grid - mu) / sd) ** 2) / (sd * np.sqrt(2 * np.pi))
+
+    ax.plot(grid, gauss(case["gaussian_mean"], case["gaussian_sigma"]), "--", color="black", label="best single Gaussian")
+    ax.plot(grid, gauss(case["ekf_mean"], case["ekf_sigma"]), ":", color="tab:blue", lw=2, label="EKF after the update")
+    ax.axvline(case["truth"][1], color="tab:green", lw=2, label="true y")
+    ax.set_xlabel("y (in); shaded: joists")
+    ax.set_ylabel("density (1/in)")
+    ax.legend(fontsize=7, loc="upper right")
+    return ax
 
 
 # -- panels -------------------------------------------------------------------------------
