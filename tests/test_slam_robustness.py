@@ -70,3 +70,13 @@ def test_kidnap_config_is_validated():
         KidnapConfig(consecutive=0)
     with pytest.raises(ValueError, match="rule"):
         KidnapConfig(rule="max")
+
+
+def test_failure_sweep_compares_the_configurations_at_each_failure_step():
+    from msslam_teach.slam.experiments import failure_sweep
+
+    out = failure_sweep(fail_steps=(24,), seeds=[0, 1], executor="serial", particles=50)
+    row = out[24]
+    assert row["distance"]["n"] == 2 and row["all"]["n"] == 2
+    assert row["ratio_of_means"] == pytest.approx(row["distance"]["mean"] / row["all"]["mean"])
+    assert row["ratio_of_means"] > 1.5  # joist and light keep the fused run on track

@@ -418,3 +418,31 @@ def ekf_comparison(seeds=10, executor=None, progress: bool = False, **fastslam_o
         "values": {"fastslam": fs.values("mse").tolist(), "ekf_slam": ekf.values("mse").tolist()},
         "fastslam_minus_ekf": paired_difference(fs.values("mse"), ekf.values("mse")),
     }
+
+
+def failure_sweep(fail_steps=(16, 24, 32, 40), seeds=20, particles: int = 100, fusion: str = DEFAULT_FUSION, executor=None, progress: bool = False, **options) -> dict:
+    """Table C.2 for several failure steps: how much do joist and light save, depending on when the IR fails?
+
+    Returns
+    -------
+    dict
+        Per failure step: ``distance`` and ``all`` summaries of ``mse_after``,
+        their ratio of means and of medians, and the paired difference.
+    """
+    seed_list = list(range(int(seeds))) if isinstance(seeds, (int, np.integer)) else [int(s) for s in seeds]
+    out = {}
+    for step in fail_steps:
+        rows = {}
+        for name, sensors in (("distance", ("ir",)), ("all", ("ir", "joist", "light"))):
+            exp = SlamExperiment(name, name, sensors, failures={"ir": (int(step), None)})
+            rows[name] = sweep(SlamTask(exp, int(particles), fusion, options=dict(options)), seed_list, executor=executor, progress=progress,
+                               metrics=["mse_before", "mse_after", "max_after"])
+        d, a = rows["distance"].values("mse_after"), rows["all"].values("mse_after")
+        out[int(step)] = {
+            "distance": rows["distance"].summary["mse_after"],
+            "all": rows["all"].summary["mse_after"],
+            "ratio_of_means": float(d.mean() / a.mean()),
+            "ratio_of_medians": float(np.median(d) / np.median(a)),
+            "all_minus_distance": paired_difference(a, d),
+        }
+    return out
