@@ -322,7 +322,7 @@ def table(name: str, seeds=20, particles: int = 100, fusion: str = DEFAULT_FUSIO
     out_rows = {}
     try:
         for exp in rows_def:
-            task = SlamTask(exp, int(particles), fusion, map if isinstance(map, str) else map, noise, dict(options))
+            task = SlamTask(exp, int(particles), fusion, map, noise, dict(options))
             res = sweep(task, seed_list, executor=executor, progress=progress)
             metric_keys = [k for k in res.summary if k != "steps"]
             out_rows[exp.name] = {
@@ -373,7 +373,8 @@ def kidnap_trials(seeds=20, particles: int = 100, fusion: str = DEFAULT_FUSION, 
     rows = res.rows
     rec = [r for r in rows if r["recovered"]]
     out = {
-        "config": {"kidnap": list(kidnap), "seeds": seed_list, "particles": int(particles), "fusion": fusion},
+        "config": {"kidnap": list(kidnap), "seeds": seed_list, "particles": int(particles), "fusion": fusion,
+                   "resampling": getattr(options.get("resampling"), "mode", "every")},
         "seeds": len(rows),
         "detected": int(sum(bool(r["detected"]) for r in rows)),
         "recovered": int(len(rec)),
