@@ -7,5 +7,7 @@ chapters:
   - file: 03_bayes_filters
   - file: 04_fusing_maps
   - file: 05_particle_filters
+  - file: 07_fastslam
+  - file: 08_sensor_failure
   - file: 09_robot_lab
   - file: a1_light_turns
