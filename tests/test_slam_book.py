@@ -100,6 +100,21 @@ def test_run_slam_rejects_bad_input():
     assert sb.config_name(()) == "none" and sb.config_name("none") == "none"
 
 
+def test_plot_architecture_names_real_library_code():
+    import msslam_teach.slam.fastslam as fastslam_module
+    from msslam_teach.slam import fusion
+    from msslam_teach.slam.sensors import SlamSensor
+
+    fig = sb.plot_architecture()
+    texts = [t.get_text() for ax in fig.axes for t in ax.texts]
+    for who, what, code in sb.FLOW:
+        assert what in texts and code in texts
+    # every method the flow names exists in the library
+    assert callable(fastslam_module.FastSLAM.predict) and callable(fastslam_module.FastSLAM.resample)
+    assert callable(SlamSensor.log_weight) and callable(SlamSensor.update) and callable(fusion.fuse_log_weights)
+    assert [w for w, _, _ in sb.FLOW].count("sensor") == 2
+
+
 # -- paths, errors, tables ---------------------------------------------------------------
 def test_plot_error_draws_the_errors(ir_run):
     ax = sb.plot_error(ir_run, shade=(10, 20))

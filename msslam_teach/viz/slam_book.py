@@ -255,6 +255,72 @@ def run_configurations(configs=None, seed: int = 0, **kw) -> dict:
     return {e.name: run_slam(e.sensors, seed=seed, name=e.name, failures=dict(e.failures), **kw) for e in rows}
 
 
+# -- the architecture (Figs. 6.1, 6.3) ---------------------------------------------------------
+FLOW = (
+    ("robot", "robot moves (turn, drive)", "RobotSource.turn / drive"),
+    ("robot", "robot scans all sensors (z)", "RobotSource.scan -> Scan"),
+    ("core", "predict every particle from the control + noise (Alg. 9)", "FastSLAM.predict"),
+    ("sensor", "each sensor with a reading: one log-weight per particle, NaN = no opinion", "SlamSensor.log_weight (created lazily)"),
+    ("core", "fuse the weights with the central weight table", "fuse_log_weights"),
+    ("sensor", "each sensor trains its map", "SlamSensor.update"),
+    ("core", "weight filter between resamplings (eq. 5.4)", "filter_weights"),
+    ("core", "resample; every sensor copies its per-particle state by the same index", "FastSLAM.resample"),
+    ("core", "estimate = centroid of the heaviest of 3 k-means clusters", "extract_estimate('kmeans')"),
+)
+"""The steps of thesis Fig. 6.3: (who, what, the library code that does it)."""
+
+_FLOW_COLORS = {"robot": "#333333", "core": "tab:blue", "sensor": "tab:red"}
+
+
+def plot_architecture():
+    """Thesis Figs. 6.1 and 6.3 with the library's names: the class structure (left) and one step's flow (right).
+
+    Black boxes are the robot, blue the core filter and red the sensor
+    algorithms, the colours of thesis Fig. 6.3.
+
+    Returns
+    -------
+    Figure
+    """
+    import matplotlib.pyplot as plt
+
+    fig, (a, b) = plt.subplots(1, 2, figsize=(13, 6.2), gridspec_kw={"width_ratios": [1, 1.45]})
+    for ax in (a, b):
+        ax.set_axis_off()
+        ax.set_xlim(0, 1)
+        ax.set_ylim(0, 1)
+
+    def box(ax, x, y, text, color, width=0.9, size=8):
+        ax.text(x, y, text, ha="center", va="center", fontsize=size, color="white", wrap=True,
+                bbox=dict(boxstyle="round,pad=0.45", fc=color, ec="none"))
+
+    box(a, 0.5, 0.9, "FastSLAM\nparticles: x, y, θ, log w  (P,) arrays\nsensors: {type: algorithm}", "tab:blue")
+    box(a, 0.5, 0.6, "SlamSensor (abstract)\nlog_weight · update · resample\n[likelihood_grid · candidates]", "tab:red")
+    subs = (("IRLandmarkSensor\nper particle: means (P, L, 2)\ncovariances (P, L, 2, 2)", 0.17),
+            ("ModelSensor(JoistModel)\nknown or learned\njoist map", 0.5),
+            ("ModelSensor(LightModel)\nknown beacon", 0.83))
+    for text, x in subs:
+        box(a, x, 0.25, text, "#b22222", size=7)
+        a.annotate("", xy=(0.5, 0.53), xytext=(x, 0.33), arrowprops=dict(arrowstyle="-|>", fc="white", ec="black"))
+    a.annotate("", xy=(0.5, 0.67), xytext=(0.5, 0.82), arrowprops=dict(arrowstyle="-", ec="black"))
+    a.plot([0.5], [0.82], "D", color="black", ms=8, mfc="white")
+    a.text(0.53, 0.745, "has many (one per sensor type)", fontsize=7)
+    a.text(0.5, 0.06, "◆ has-a     ▷ is-a   (Fig. 6.1)", ha="center", fontsize=8)
+    n = len(FLOW)
+    ys = np.linspace(0.95, 0.05, n)
+    for (who, what, code), y in zip(FLOW, ys):
+        box(b, 0.42, y, what, _FLOW_COLORS[who], size=7.5)
+        b.text(0.86, y, code, ha="left", va="center", fontsize=7, family="monospace", color=_FLOW_COLORS[who])
+    for y0, y1 in zip(ys[:-1], ys[1:]):
+        b.annotate("", xy=(0.42, y1 + 0.035), xytext=(0.42, y0 - 0.035), arrowprops=dict(arrowstyle="-|>", ec="black"))
+    b.annotate("", xy=(0.02, ys[0]), xytext=(0.02, ys[-1]), arrowprops=dict(arrowstyle="-|>", ec="gray", connectionstyle="arc3,rad=0"))
+    b.text(0.0, 0.5, "next step", rotation=90, va="center", fontsize=7, color="gray")
+    b.set_title("one step (Fig. 6.3)", fontsize=9)
+    a.set_title("the classes (Fig. 6.1)", fontsize=9)
+    fig.tight_layout()
+    return fig
+
+
 # -- paths and errors (Figs. 6.4–6.9) ---------------------------------------------------
 def _axes(ax=None, figsize=(5, 4)):
     if ax is None:
