@@ -177,3 +177,16 @@ def test_generation_headings_without_a_compass():
     known = ParticleFilter(WORLD, models, WORLD.start, PFConfig(particles=200), np.random.default_rng(3))
     h, s = known.generation_headings(scan)
     assert h.size == 1 and abs(h[0] - WORLD.start[2]) < 0.05 and s < 0.1
+
+
+def test_map_injection_finds_the_robot_faster_than_uniform_injection():
+    """§5.2.2.1: particles generated from the probability map beat random ones after an unknown start."""
+    conv = {}
+    for source in ("map", "uniform"):
+        res = sweep(Convergence({"unknown_start": True, "injection_source": source, "kidnap": False}), range(8))
+        steps = res.values("steps")
+        conv[source] = np.where(steps < 0, 64, steps)
+    assert conv["map"].mean() < conv["uniform"].mean()
+    assert np.sum(conv["map"] <= 20) >= 7
+    with pytest.raises(ValueError, match="injection_source"):
+        PFConfig(injection_source="sky")

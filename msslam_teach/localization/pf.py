@@ -85,8 +85,12 @@ class PFConfig:
     start_sigma_xy, start_sigma_theta : float
         Spread around a known start, in and rad.
     injection : float
-        Fraction of particles replaced each step by draws from the fused
-        probability map while the cloud is spread out, in [0, 1).
+        Fraction of particles replaced each step by new ones while the
+        cloud is spread out, in [0, 1) (§5.2.2.1, "Particle Generation").
+    injection_source : str
+        ``map`` (default): the new particles are drawn from the fused
+        probability map; ``uniform``: scattered at random over the free
+        space with any heading (plain random injection).
     injection_spread : float
         The cloud counts as spread out when the weighted RMS distance of
         the particles from their mean exceeds this (in).
@@ -113,6 +117,7 @@ class PFConfig:
     start_sigma_xy: float = 0.5
     start_sigma_theta: float = 0.02
     injection: float = 0.0
+    injection_source: str = "map"
     injection_spread: float = 10.0
     generation_cell: float = 2.0
     generation_fusion: str = "product"
@@ -144,6 +149,8 @@ class PFConfig:
                 raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
         if not (isinstance(self.injection, (int, float)) and 0 <= self.injection < 1):
             raise ValueError(f"injection must be a fraction in [0, 1), got {self.injection!r}")
+        if self.injection_source not in ("map", "uniform"):
+            raise ValueError(f"injection_source must be 'map' or 'uniform', got {self.injection_source!r}")
         if self.kidnap is not None and not isinstance(self.kidnap, KidnapConfig):
             raise ValueError(f"kidnap must be a KidnapConfig or None, got {type(self.kidnap).__name__}")
 
@@ -399,7 +406,8 @@ class ParticleFilter:
                 if k:
                     mask = np.zeros(p.n, dtype=bool)
                     mask[self.rng.choice(p.n, k, replace=False)] = True
-                    p.replace(mask, self.generate(scan, k))
+                    new = self.generate(scan, k) if cfg.injection_source == "map" else self.uniform_particles(k).poses
+                    p.replace(mask, new)
         self.step_count += 1
         self.ratios.append(ratio)
         self.last = {"likelihoods": per, "ess": ess, "resampled": resampled, "ratio": ratio, "kidnapped": kidnapped}
@@ -458,7 +466,7 @@ def make_pf(world, start, sensors=("ir", "joist", "light"), rng=None, recorder=N
         ``resampling`` (``every``, ``interval``, ``ess``), ``interval``,
         ``ess_fraction``, ``memory``, ``fusion``, ``sensor_weights``,
         ``encoder_sigma``, ``gyro_sigma``, ``heading``, ``estimate``,
-        ``unknown_start``, ``injection``, ``kidnap`` (a KidnapConfig, True,
+        ``unknown_start``, ``injection``, ``injection_source``, ``kidnap`` (a KidnapConfig, True,
         False/None to switch detection off, or a step number from the CLI,
         which leaves detection on), ``noise`` (the NoiseConfig the sensor
         models assume), ``model_options`` (per-sensor model overrides);
@@ -498,7 +506,7 @@ def make_pf(world, start, sensors=("ir", "joist", "light"), rng=None, recorder=N
         elif k is False:
             kw["kidnap"] = None
         # None, True or a CLI step number: detection stays on with its defaults
-    for key in ("fusion", "sensor_weights", "heading", "estimate", "unknown_start", "injection", "start_sigma_xy", "start_sigma_theta",
+    for key in ("fusion", "sensor_weights", "heading", "estimate", "unknown_start", "injection", "injection_source", "start_sigma_xy", "start_sigma_theta",
                 "injection_spread", "generation_cell", "generation_fusion", "free_margin"):
         if key in opts:
             kw[key] = opts.pop(key)
