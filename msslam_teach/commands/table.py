@@ -69,7 +69,8 @@ def run(args) -> int:
 def format_table(out: dict) -> str:
     """A plain-text rendering of :func:`msslam_teach.slam.experiments.table`'s result."""
     cfg = out["config"]
-    lines = [f"Table {cfg['table']}: {len(cfg['seeds'])} seeds, {cfg['particles']} particles, fusion {cfg['fusion']}, estimate {cfg['estimate']}"]
+    lines = [f"Table {cfg['table']}: {len(cfg['seeds'])} seeds, {cfg['particles']} particles, fusion {cfg['fusion']}, estimate {cfg['estimate']}, "
+             f"resampling {cfg.get('resampling', 'every')}"]
     first = next(iter(out["rows"].values()))
     metrics = [m for m in first["summary"] if m not in ("rmse", "heading_error")]
     head = f"{'configuration':<28}" + "".join(f"{m + ' mean [95% CI] (median) thesis':>46}" for m in metrics)
