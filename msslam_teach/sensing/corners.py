@@ -136,8 +136,11 @@ def _window_corners(points, run, window, threshold, min_arm, smooth):
 def _fit_line(p):
     """Total-least-squares line through points: (centroid, unit direction)."""
     c = p.mean(axis=0)
-    _, _, vt = np.linalg.svd(p - c, full_matrices=False)
-    return c, vt[0]
+    q = p - c
+    sxx, syy, sxy = q[:, 0] @ q[:, 0], q[:, 1] @ q[:, 1], q[:, 0] @ q[:, 1]
+    # principal axis of the 2x2 scatter matrix, in closed form
+    phi = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
+    return c, np.array([np.cos(phi), np.sin(phi)])
 
 
 def _split(p, split_distance, min_points):

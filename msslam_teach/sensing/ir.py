@@ -33,7 +33,7 @@ from msslam_teach.sensing._config import fraction, positive
 from msslam_teach.sensing.base import GridSpec, SensorModel, as_generator, check_count, check_grid, check_poses, finite_number
 from msslam_teach.sensing.corners import METHODS, check_scan, extract_corners
 
-_CHUNK = 2_000_000  # pose x pair elements per block when evaluating on poses
+_CHUNK = 200_000  # pose x pair elements per block when evaluating on poses
 
 
 @dataclass(frozen=True)
