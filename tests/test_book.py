@@ -1,7 +1,8 @@
 """The book builds offline with zero warnings, and every chapter executes.
 
 The whole book is built once (module fixture) from a copy of ``book/`` in a
-temporary directory, so the test never collides with ``make book``; the build
+temporary directory (the rest of the repository linked next to it, for
+``literalinclude``), so the test never collides with ``make book``; the build
 executes every chapter (``execute_notebooks: force``), so a chapter that
 raises fails here.
 """
@@ -42,6 +43,11 @@ def built(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("book")
     src = tmp / "book"
     shutil.copytree(BOOK, src, ignore=shutil.ignore_patterns("_build", ".ipynb_checkpoints", ".jupyter_cache"))
+    # chapters include files from the rest of the tree (``../firmware/...``): mirror
+    # the repository around the copy with read-only links
+    for entry in ROOT.iterdir():
+        if entry.name not in ("book", ".git", ".venv") and not entry.name.startswith("."):
+            (tmp / entry.name).symlink_to(entry, target_is_directory=entry.is_dir())
     start = time.perf_counter()
     proc = subprocess.run(
         [str(JUPYTER_BOOK), "build", str(src), "-W", "-n", "--keep-going"],
