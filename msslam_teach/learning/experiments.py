@@ -329,7 +329,7 @@ def sweep(spec, seeds=range(5), progress: bool = False, **overrides) -> dict:
     :meth:`JoistRun.summary` per seed) and ``stats``: for every accuracy and
     for ``epochs`` and ``train_seconds``, ``{"mean", "min", "max"}``.
     """
-    from tqdm.auto import tqdm
+    from tqdm import tqdm
 
     exp = get_experiment(spec, **overrides)
     seeds = [int(s) for s in seeds]

@@ -203,7 +203,7 @@ def train_network(train, val, test=None, config: TrainConfig | None = None, prog
 
 
 def _train(Xtr, ttr, Xva, tva, Xte, tte, config, progress):
-    from tqdm.auto import tqdm
+    from tqdm import tqdm
 
     gen = torch.Generator().manual_seed(int(config.seed))
     model = JoistNet(Xtr.shape[1], config.hidden, generator=gen)
