@@ -7,6 +7,7 @@ chapters:
   - file: 03_bayes_filters
   - file: 04_fusing_maps
   - file: 05_particle_filters
+  - file: 06_joist_network
   - file: 07_fastslam
   - file: 08_sensor_failure
   - file: 09_robot_lab
