@@ -1,0 +1,56 @@
+"""The chapter's joist figures and widget, driven by values (no display needed)."""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+
+from msslam_teach.learning import uniform_samples
+from msslam_teach.viz import joist_panels
+from msslam_teach.viz.joist_panels import joist_panel, joist_widget, plot_joist_map, plot_joist_samples, plot_learning_curve
+from msslam_teach.world.builtin import builtin_map
+
+
+def test_plain_plots_draw_what_they_are_given():
+    s = uniform_samples(builtin_map("default"), 300, rng=0)
+    ax = plot_joist_samples(s)
+    offsets = ax.collections[0].get_offsets()
+    np.testing.assert_allclose(np.asarray(offsets), s.xy)
+    values = np.linspace(-1, 1, 100 * 100).reshape(100, 100)
+    ax = plot_joist_map(values)
+    np.testing.assert_allclose(ax.images[0].get_array(), values)
+    curve = np.column_stack([np.linspace(1, 0.1, 30)] * 3)
+    ax = plot_learning_curve(curve, best_epoch=20)
+    assert len(ax.lines) == 4  # train, validation, test, best epoch
+    np.testing.assert_allclose(ax.lines[0].get_ydata(), curve[:, 0])
+    plt.close("all")
+
+
+def test_panel_trains_once_per_setting_and_draws_three_panels():
+    fig, run = joist_panel(encoding="bin", samples=600, seed=3, max_epochs=4, patience=4)
+    assert len(fig.axes) == 3
+    assert run.train.epochs == 4 and run.samples.xy.shape == (600, 2)
+    assert "grid" in fig.axes[1].get_title()
+    _, again = joist_panel(encoding="bin", samples=600, seed=3, max_epochs=4, patience=4)
+    assert again is run  # cached
+    _, path_run = joist_panel(encoding="bin1d", data="path", samples=600, pos_noise=0.5, sensor_noise=0.2, seed=3, max_epochs=4, patience=4)
+    assert path_run.angle_info["source"] == "line tracking"
+    plt.close("all")
+
+
+def test_widget_controls_retrain_on_change():
+    w = joist_widget(max_epochs=3, patience=3)
+    controls = {c.description: c for c in w.children if hasattr(c, "value")}
+    for name in ("encoding", "map", "data", "position σ", "sensor σ", "samples", "optimizer", "seed"):
+        assert name in controls
+    sliders = [c for c in controls.values() if hasattr(c, "continuous_update")]
+    assert sliders and all(c.continuous_update is False for c in sliders)
+    first = w.result
+    before = joist_panels._cached_run.cache_info().misses
+    controls["samples"].value = 400
+    assert w.result is not first
+    assert joist_panels._cached_run.cache_info().misses == before + 1
+    assert w.result.axes[0].collections[0].get_offsets().shape == (400, 2)
+    controls["encoding"].value = "continuous"
+    assert w.result.axes[1].get_title().startswith("continuous")
+    plt.close("all")
