@@ -16,7 +16,6 @@ seeded by the config, and no global random state is touched.
 
 from __future__ import annotations
 
-import os
 import time
 from dataclasses import asdict, dataclass
 
@@ -37,10 +36,12 @@ class TrainConfig:
         Hidden tanh units (thesis: 50).
     optimizer : str
         ``sgd`` (SGD with momentum, the thesis' learning rule) or ``adam``.
-    learning_rate : float
-        Step size. The SGD default 0.05 with momentum 0.9 and batches of 32
-        is the fastest setting that stayed stable for all four encodings on
-        the chapter's maps; Adam uses 0.005 by default (see :meth:`lr`).
+    learning_rate : float or None
+        Step size; None picks 0.1 for SGD and 0.01 for Adam (see :attr:`lr`).
+        With one-hot inputs each input weight is updated only by the samples
+        in its bin, so small steps learn slowly. 0.1 with momentum 0.9 and
+        batches of 64 trained all four encodings stably on the chapter's
+        maps; 0.4 with batches of 256 diverged on the binary encoding.
     momentum : float
         Momentum of SGD (ignored by Adam).
     batch_size : int
@@ -49,14 +50,17 @@ class TrainConfig:
         Upper limit on epochs (thesis: 1,000).
     patience : int
         Stop when the validation error has not improved for this many
-        epochs; the weights of the best epoch are kept.
+        epochs; the weights of the best epoch are kept. 200, because the
+        binary encoding on the rotated map sits on a "no joist anywhere"
+        plateau for a hundred epochs or more before it finds the pattern.
     min_delta : float
         An improvement smaller than this does not reset the patience.
     seed : int
         Seeds initialisation and shuffling.
     threads : int or None
-        CPU threads for torch during training (None: at most 2; a network
-        this small gains nothing from more).
+        CPU threads for torch during training (None: 1 — a network this
+        small gains nothing from more, and two threads on a busy two-core
+        machine ran slower than one). The previous setting is restored.
     """
 
     hidden: int = 50
