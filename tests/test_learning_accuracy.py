@@ -39,6 +39,8 @@ def test_bin_fails_on_the_rotated_map():
 
 
 def test_1d_bins_on_path_data_with_both_noises():
+    # one seed of five: over seeds 0-4 the crossings accuracy is 93% on average,
+    # from 84% (seed 0) to 98%; the full budget is in the chapter's table
     r = run_experiment("4.23", seed=1, patience=60)
     assert abs(np.degrees(r.angle) % 180 - 90) > 89  # line tracking found θ ≈ 0 (mod 180°)
     assert r.accuracy["crossings"] >= 0.9
