@@ -254,6 +254,8 @@ def test_fusion_panel_redraws_with_widget_values():
     assert panel.redraws == 3
     assert panel.parameters()["fusion"] == "product" and panel.parameters()["light_weight"] == 0.0
     assert "product" in panel.figure.axes[0].get_title()
+    # the panel's output holds exactly the latest figure, as a PNG
+    assert len(panel.output.outputs) == 1 and "image/png" in panel.output.outputs[0]["data"]
     assert "'light': 0.0" in panel.figure.axes[0].get_title()
 
 
