@@ -104,7 +104,7 @@ def drift_panel(map="default", encoder_sigma: float = 1.0, gyro_sigma: float = 0
     """
     import ipywidgets as w
     import matplotlib.pyplot as plt
-    from IPython.display import display
+    from msslam_teach.viz.widgets import show_figure
 
     NoiseConfig(encoder_sigma=encoder_sigma, gyro_sigma=gyro_sigma)
     style = dict(continuous_update=False, style={"description_width": "9em"}, layout=w.Layout(width="26em"))
@@ -122,10 +122,7 @@ def drift_panel(map="default", encoder_sigma: float = 1.0, gyro_sigma: float = 0
         fig, _, errors = plot_drift(map, **{k: c.value for k, c in controls.items()})
         box.redraws += 1
         box.errors = errors
-        with output:
-            output.clear_output(wait=True)
-            display(fig)
-        plt.close(fig)
+        show_figure(output, fig)
 
     for c in controls.values():
         c.observe(redraw, names="value")

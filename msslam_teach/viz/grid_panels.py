@@ -339,7 +339,7 @@ def bayes1d_panel(motion_sigma=0.5, sensor_sigma=0.25, sensor_on=True, floor="jo
     """
     import ipywidgets as w
     import matplotlib.pyplot as plt
-    from IPython.display import display
+    from msslam_teach.viz.widgets import show_figure
 
     s = _slider_style()
     c = {
@@ -358,10 +358,7 @@ def bayes1d_panel(motion_sigma=0.5, sensor_sigma=0.25, sensor_on=True, floor="jo
         fig, _, last = plot_bayes1d(**{k: v.value for k, v in c.items()})
         box.redraws += 1
         box.last = last
-        with out:
-            out.clear_output(wait=True)
-            display(fig)
-        plt.close(fig)
+        show_figure(out, fig)
 
     for widget in c.values():
         widget.observe(redraw, names="value")

@@ -8,6 +8,8 @@ it in ipywidgets with ``continuous_update=False``.
 
 from __future__ import annotations
 
+from msslam_teach.viz.widgets import static_interactive
+
 from functools import lru_cache
 
 import numpy as np
@@ -157,7 +159,6 @@ def joist_widget(max_epochs: int = WIDGET_EPOCHS, patience: int = WIDGET_PATIENC
 
     def show(**values):
         fig, _ = joist_panel(**values, max_epochs=max_epochs, patience=patience)
-        plt.show()
         return fig
 
-    return widgets.interactive(show, **controls)
+    return static_interactive(show, **controls)

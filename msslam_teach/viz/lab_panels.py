@@ -15,6 +15,8 @@ Every widget uses ``continuous_update=False`` and calls the plain function.
 
 from __future__ import annotations
 
+from msslam_teach.viz.widgets import show_figure, static_interactive
+
 import numpy as np
 
 from msslam_teach.io.source import RobotSource
@@ -125,10 +127,8 @@ def link_panel(steps: int = 12):
     out = widgets.Output()
 
     def draw(*_):
-        out.clear_output(wait=True)
-        with out:
-            fig, _, _ = plot_link_session(drop.value, corrupt.value, steps=steps)
-            plt.show()
+        fig, _, _ = plot_link_session(drop.value, corrupt.value, steps=steps)
+        show_figure(out, fig)
 
     drop.observe(draw, names="value")
     corrupt.observe(draw, names="value")
@@ -200,15 +200,13 @@ def plot_calibration(offset_x: float = 15.0, offset_y: float = -8.0, turn_degree
 def calibration_panel():
     """Sliders for the offset, the turn and the noise over :func:`plot_calibration`."""
     import ipywidgets as widgets
-    from ipywidgets import interactive
 
     def show(offset_x=15.0, offset_y=-8.0, turn_degrees=360.0, noise=1.0):
         import matplotlib.pyplot as plt
 
-        plot_calibration(offset_x, offset_y, turn_degrees, noise)
-        plt.show()
+        return plot_calibration(offset_x, offset_y, turn_degrees, noise)
 
-    return interactive(
+    return static_interactive(
         show,
         offset_x=widgets.FloatSlider(value=15.0, min=-40, max=40, step=1, continuous_update=False),
         offset_y=widgets.FloatSlider(value=-8.0, min=-40, max=40, step=1, continuous_update=False),

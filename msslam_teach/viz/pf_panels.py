@@ -182,15 +182,12 @@ class _Panel:
 
     def redraw(self) -> None:
         import matplotlib.pyplot as plt
-        from IPython.display import display
+        from msslam_teach.viz.widgets import show_figure
 
         fig, _, result = self.plot(**self.parameters())
         self.redraws += 1
         self.result = result
-        with self.output:
-            self.output.clear_output(wait=True)
-            display(fig)
-        plt.close(fig)
+        show_figure(self.output, fig)
 
 
 def _vbox():

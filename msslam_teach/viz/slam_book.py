@@ -1103,26 +1103,13 @@ class _Panel(_widgets().VBox):
         raise NotImplementedError
 
     def redraw(self) -> None:
-        """Draw with the current widget values into the output.
-
-        The figure is put into the ``Output`` widget's ``outputs`` directly
-        (its synced state) instead of capturing a ``display`` call: the
-        capture routes messages by the cell's message id, and a notebook
-        runner under load was seen to stall on it after a slow redraw.
-        """
-        import io
-
-        import matplotlib.pyplot as plt
-        from IPython.display import Image
+        """Draw with the current widget values into the output (no capture: see :mod:`msslam_teach.viz.widgets`)."""
+        from msslam_teach.viz.widgets import show_figure
 
         fig = self.draw(**self.parameters())
         self.redraws += 1
         self.figure = fig
-        buf = io.BytesIO()
-        fig.savefig(buf, format="png", dpi=80, bbox_inches="tight")
-        plt.close(fig)
-        self.output.outputs = ()
-        self.output.append_display_data(Image(data=buf.getvalue(), format="png"))
+        show_figure(self.output, fig)
 
 
 def _slider_style():

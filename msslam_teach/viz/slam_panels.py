@@ -9,6 +9,8 @@ rule, sensor weights, odometry noise, particles) with
 
 from __future__ import annotations
 
+from msslam_teach.viz.widgets import static_interactive
+
 import numpy as np
 
 from msslam_teach.experiments.metrics import position_errors
@@ -220,8 +222,8 @@ def slam_widget():
     import matplotlib.pyplot as plt
 
     def show(**kw):
-        slam_panel(**kw)
-        plt.show()
+        axes, _ = slam_panel(**kw)
+        return axes[0].figure
 
     controls = dict(
         ir=widgets.Checkbox(value=True, description="IR (distance)"),
@@ -235,4 +237,4 @@ def slam_widget():
         light_weight=widgets.FloatSlider(value=1.0, min=0.0, max=2.0, step=0.1, description="light weight", continuous_update=False),
         encoder_sigma=widgets.FloatSlider(value=1.0, min=0.1, max=2.0, step=0.1, description="encoder σ", continuous_update=False),
     )
-    return widgets.interactive(show, **controls)
+    return static_interactive(show, **controls)

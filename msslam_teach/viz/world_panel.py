@@ -262,13 +262,10 @@ class WorldPanel(widgets.VBox):
     def redraw(self) -> None:
         """Draw :func:`plot_world_scan` with the current widget values into the output."""
         import matplotlib.pyplot as plt
-        from IPython.display import display
+        from msslam_teach.viz.widgets import show_figure
 
         fig, _, readings = plot_world_scan(**self.parameters())
         self.redraws += 1
         self.readings = readings
         self.figure = fig
-        with self.output:
-            self.output.clear_output(wait=True)
-            display(fig)
-        plt.close(fig)
+        show_figure(self.output, fig, close=True)
