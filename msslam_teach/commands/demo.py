@@ -41,18 +41,18 @@ def run(args) -> int:
         rows[name] = result
     best = rows[method]
     world = builtin_map("default")
-    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 5))
+    fig, (ax1, ax2) = plt.subplots(1, 2, figsize=(11, 5.6))
     plot_map(world, ax=ax1)
     plot_paths(best.truth, best.estimates, ax=ax1, labels=("truth", method))
     if method != "deadreckoning":
         ax1.plot(rows["deadreckoning"].estimates[:, 0], rows["deadreckoning"].estimates[:, 1], ":", color="tab:orange", label="dead reckoning")
-    ax1.legend(loc="upper right", fontsize=7)
+    ax1.legend(loc="upper center", bbox_to_anchor=(0.5, -0.1), ncol=3, fontsize=8, frameon=False)
     ax1.set_title(f"default map, {method}, seed {args.seed}")
     for name, res in rows.items():
         plot_errors(position_errors(res.estimates, res.truth), ax=ax2, label=name)
     ax2.legend()
     fig.tight_layout()
-    fig.savefig(args.out, dpi=100)
+    fig.savefig(args.out, dpi=100, bbox_inches="tight")
     plt.close(fig)
     note = "" if method != "deadreckoning" else " (no localization method is installed yet: the demo shows the simulator and dead reckoning)"
     table = {name: {k: v for k, v in res.metrics.items()} for name, res in rows.items()}
