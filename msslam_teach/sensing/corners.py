@@ -25,6 +25,8 @@ without a jump in range, so the free end of a wall seen against a far wall
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from msslam_teach.io.types import RangeScan
@@ -143,22 +145,58 @@ def _fit_line(p):
     return c, np.array([np.cos(phi), np.sin(phi)])
 
 
-def _split(p, split_distance, min_points):
-    """Recursive split of one run into index ranges [a, b] (inclusive)."""
-    stack, done = [(0, len(p) - 1)], []
+def _fit_lines(x, y, a, b):
+    """:func:`_fit_line` for many index ranges ``[a_i, b_i]`` at once.
+
+    Parameters
+    ----------
+    x, y : (N,) ndarray
+        Point coordinates (in).
+    a, b : (L,) int ndarray
+        First and last index of each range (inclusive; ranges may share ends).
+
+    Returns
+    -------
+    cx, cy, dx, dy : (L,) ndarray
+        Centroid and unit direction of each range's total-least-squares line.
+    """
+    n = b - a + 1
+    seg = np.repeat(np.arange(len(a)), n)
+    idx = np.arange(seg.size) + np.repeat(a - (np.cumsum(n) - n), n)  # the ranges' indices, concatenated
+    px, py = x[idx], y[idx]
+    cx = np.bincount(seg, px) / n
+    cy = np.bincount(seg, py) / n
+    qx, qy = px - cx[seg], py - cy[seg]
+    sxx, syy, sxy = np.bincount(seg, qx * qx), np.bincount(seg, qy * qy), np.bincount(seg, qx * qy)
+    # principal axis of each 2x2 scatter matrix, in closed form
+    phi = 0.5 * np.arctan2(2.0 * sxy, sxx - syy)
+    return cx, cy, np.cos(phi), np.sin(phi)
+
+
+def _split(x, y, xl, yl, a, b, split_distance, min_points):
+    """Recursive split of the run ``[a, b]`` (inclusive indices into ``x``, ``y``).
+
+    ``xl``, ``yl`` are the same coordinates as Python lists (cheap scalars).
+
+    Returns the pieces as sorted ``(first, last)`` index pairs; neighbouring
+    pieces share their end sample.
+    """
+    stack, done = [(a, b)], []
+    lo, hi = min_points - 1, 1 - min_points  # candidate split samples: not within min_points of an end
     while stack:
         a, b = stack.pop()
         if b - a + 1 < 2 * min_points:
             done.append((a, b))
             continue
-        chord = p[b] - p[a]
-        length = np.hypot(*chord)
-        rel = p[a : b + 1] - p[a]
+        xa, ya = xl[a], yl[a]
+        chx, chy = xl[b] - xa, yl[b] - ya
+        length = math.hypot(chx, chy)
+        rx, ry = x[a : b + 1] - xa, y[a : b + 1] - ya
         if length < 1e-9:
-            d = np.hypot(*rel.T)
+            d = np.hypot(rx, ry)
         else:
-            d = np.abs(rel[:, 0] * chord[1] - rel[:, 1] * chord[0]) / length
-        k = int(np.argmax(d[min_points - 1 : len(d) - min_points + 1])) + min_points - 1
+            d = np.abs(rx * chy - ry * chx) / length
+        k = int(np.argmax(d[lo : len(d) + hi])) + lo
         if d[k] > split_distance:
             stack.append((a + k, b))
             stack.append((a, a + k))
@@ -167,58 +205,81 @@ def _split(p, split_distance, min_points):
     return sorted(done)
 
 
+_MERGE_COS = float(np.cos(np.deg2rad(10.0)))
+"""Neighbouring lines closer than 10° to collinear are merged."""
+
+
 def _sm_corners(points, run, threshold, split_distance, min_points, min_length):
-    corners = []
-    for label in np.unique(run):  # a few runs per scan
-        p = points[run == label]
-        if len(p) < 2 * min_points:
+    """Split and merge over every run of ``points`` (see the module docstring).
+
+    The scan's few lines are handled as Python floats, and all first line
+    fits are done at once (:func:`_fit_lines`): on a scan of a few hundred
+    samples the cost is NumPy call overhead, not arithmetic.
+    """
+    if len(points) == 0:
+        return np.zeros((0, 2))
+    x, y = np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1])
+    xl, yl = x.tolist(), y.tolist()
+    cut = np.flatnonzero(np.diff(run)) + 1
+    starts = [0] + cut.tolist()
+    ends = cut.tolist() + [len(points)]
+    pieces = []  # (first, last) over all runs, in scan order
+    runs = []  # run number of each piece
+    for r, (s, e) in enumerate(zip(starts, ends)):  # a few runs per scan
+        if e - s < 2 * min_points:
             continue
-        pieces = _split(p, split_distance, min_points)
-        lines = []
-        for a, b in pieces:
-            seg = p[a : b + 1]
-            if len(seg) < min_points or np.hypot(*(seg[-1] - seg[0])) < min_length:
-                lines.append(None)
-                continue
-            lines.append(_fit_line(seg))
-        # merge: neighbouring lines that are nearly collinear become one
-        merged, spans = [], []
-        for (a, b), line in zip(pieces, lines):
-            if line is None:
-                merged.append(None)
-                spans.append((a, b))
-                continue
-            if merged and merged[-1] is not None:
-                _, d0 = merged[-1]
-                if abs(d0 @ line[1]) > np.cos(np.deg2rad(10.0)):
-                    a0 = spans[-1][0]
-                    merged[-1] = _fit_line(p[a0 : b + 1])
-                    spans[-1] = (a0, b)
-                    continue
-            merged.append(line)
-            spans.append((a, b))
-        for i in range(len(merged) - 1):
-            l1, l2 = merged[i], merged[i + 1]
-            if l1 is None or l2 is None:
-                continue
-            (c1, d1), (c2, d2) = l1, l2
-            # orient both directions away from the shared end
-            end1, start2 = p[spans[i][1]], p[spans[i + 1][0]]
-            if (end1 - c1) @ d1 > 0:
-                d1 = -d1
-            if (start2 - c2) @ d2 < 0:
-                d2 = -d2
-            # interior angle at the junction: 180° straight, 90° square
-            interior = np.arccos(np.clip(d1 @ d2, -1.0, 1.0))
-            if interior >= threshold:
-                continue
-            m = np.column_stack([d1, -d2])
-            if abs(np.linalg.det(m)) < 1e-6:
-                corners.append(0.5 * (end1 + start2))
-                continue
-            s, _ = np.linalg.solve(m, c2 - c1)
-            corners.append(c1 + s * d1)
-    return np.asarray(corners, dtype=float).reshape(-1, 2)
+        got = _split(x, y, xl, yl, s, e - 1, split_distance, min_points)
+        pieces += got
+        runs += [r] * len(got)
+    if not pieces:
+        return np.zeros((0, 2))
+    a, b = np.array(pieces).T
+    ok = (b - a + 1 >= min_points) & (np.hypot(x[b] - x[a], y[b] - y[a]) >= min_length)
+    fits = np.full((len(a), 4), np.nan)
+    if ok.any():
+        fits[ok] = np.column_stack(_fit_lines(x, y, a[ok], b[ok]))
+    fits = fits.tolist()
+    corners = []
+    # merge: neighbouring lines of a run that are nearly collinear become one
+    merged, spans, owner = [], [], []
+    for (pa, pb), r, line, good in zip(pieces, runs, fits, ok.tolist()):
+        if not good:
+            merged.append(None)
+        elif merged and owner[-1] == r and merged[-1] is not None and abs(merged[-1][2] * line[2] + merged[-1][3] * line[3]) > _MERGE_COS:
+            a0 = spans[-1][0]
+            c, d = _fit_line(points[a0 : pb + 1])
+            merged[-1] = (float(c[0]), float(c[1]), float(d[0]), float(d[1]))
+            spans[-1] = (a0, pb)
+            continue
+        else:
+            merged.append(tuple(line))
+        spans.append((pa, pb))
+        owner.append(r)
+    for i in range(len(merged) - 1):
+        l1, l2 = merged[i], merged[i + 1]
+        if l1 is None or l2 is None or owner[i] != owner[i + 1]:
+            continue
+        c1x, c1y, d1x, d1y = l1
+        c2x, c2y, d2x, d2y = l2
+        # orient both directions away from the shared end
+        e1x, e1y = xl[spans[i][1]], yl[spans[i][1]]
+        s2x, s2y = xl[spans[i + 1][0]], yl[spans[i + 1][0]]
+        if (e1x - c1x) * d1x + (e1y - c1y) * d1y > 0:
+            d1x, d1y = -d1x, -d1y
+        if (s2x - c2x) * d2x + (s2y - c2y) * d2y < 0:
+            d2x, d2y = -d2x, -d2y
+        # interior angle at the junction: 180° straight, 90° square
+        interior = math.acos(min(1.0, max(-1.0, d1x * d2x + d1y * d2y)))
+        if interior >= threshold:
+            continue
+        # the lines' intersection c1 + s d1 = c2 + t d2, by Cramer's rule
+        det = d2x * d1y - d1x * d2y
+        if abs(det) < 1e-6:
+            corners.append((0.5 * (e1x + s2x), 0.5 * (e1y + s2y)))
+            continue
+        s = (d2x * (c2y - c1y) - d2y * (c2x - c1x)) / det
+        corners.append((c1x + s * d1x, c1y + s * d1y))
+    return np.array(corners, dtype=float).reshape(-1, 2)
 
 
 def extract_corners(scan: RangeScan, method: str = "window", threshold: float = np.deg2rad(120.0), window: int = 10,

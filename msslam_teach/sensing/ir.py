@@ -31,7 +31,7 @@ import numpy as np
 
 from msslam_teach.sensing._config import fraction, positive
 from msslam_teach.sensing.base import GridSpec, SensorModel, as_generator, check_count, check_grid, check_poses, finite_number
-from msslam_teach.sensing.corners import METHODS, check_scan, extract_corners
+from msslam_teach.sensing.corners import METHODS, extract_corners
 
 _CHUNK = 200_000  # pose x pair elements per block when evaluating on poses
 
@@ -104,8 +104,7 @@ class IRCornerModel(SensorModel):
     def corners(self, reading) -> np.ndarray:
         """Detected corners in the robot frame, ``(K, 2)``."""
         self._check_reading(reading)
-        scan = check_scan(reading.data)
-        return extract_corners(scan, method=self.config.corner_method)
+        return extract_corners(reading.data, method=self.config.corner_method)  # validates the scan
 
     def _sigmas(self, corners):
         d = np.hypot(corners[:, 0], corners[:, 1])
