@@ -47,9 +47,13 @@ def mean_pose(particles: ParticleSet) -> np.ndarray:
     return np.array([particles.x.mean(), particles.y.mean(), circular_mean(particles.theta)])
 
 
-def weighted_mean_pose(particles: ParticleSet) -> np.ndarray:
-    """The weighted mean pose, weights from the normalised log-weights."""
-    w = particles.weights()
+def weighted_mean_pose(particles: ParticleSet, weights=None) -> np.ndarray:
+    """The weighted mean pose, weights from the normalised log-weights.
+
+    ``weights`` may pass in ``particles.weights()`` when the caller has it
+    already (it is not checked).
+    """
+    w = particles.weights() if weights is None else weights
     return np.array([weighted_sum(w, particles.x), weighted_sum(w, particles.y), circular_mean(particles.theta, w)])
 
 
@@ -154,15 +158,17 @@ def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: fl
         keep = w >= min(NEGLIGIBLE / particles.n, w.max())
         if not keep.all():
             particles = ParticleSet._trusted(particles.x[keep], particles.y[keep], particles.theta[keep], particles.log_w[keep])
+            w = particles.weights()
         # Shortcut, exact: every cluster centroid is an average of its members,
         # so if all particles lie within r of the weighted mean, all centroids
         # lie within 2r of each other; with 2r <= merge_distance every cluster
         # merges into the winner and the answer is the weighted mean itself.
-        w = particles.weights()
-        mean = weighted_mean_pose(particles)
-        live = w > 0
-        r = np.sqrt(np.max((particles.x[live] - mean[0]) ** 2 + (particles.y[live] - mean[1]) ** 2))
-        if 2 * r <= merge_distance:
+        mean = weighted_mean_pose(particles, w)
+        dx, dy = particles.x - mean[0], particles.y - mean[1]
+        r2 = dx * dx + dy * dy
+        if not w.min() > 0:
+            r2 = r2[w > 0]
+        if 2 * np.sqrt(r2.max()) <= merge_distance:
             return mean
     labels, total = kmeans_clusters(particles, k, rng)
     best = int(np.argmax(total))

@@ -99,6 +99,9 @@ def cloud_likelihood(weights, likelihoods) -> float:
     w = np.asarray(weights, dtype=float)
     lk = np.asarray(likelihoods, dtype=float)
     ok = ~np.isnan(lk)
+    if ok.all():  # the usual case: no masking needed
+        ws = w.sum()
+        return weighted_sum(w, lk) / ws if ws > 0 else float("nan")
     if not ok.any():
         return float("nan")
     ws = w[ok].sum()

@@ -208,9 +208,9 @@ def normalized_weights(log_w) -> np.ndarray:
     log_w = np.asarray(log_w, dtype=float)
     if log_w.size == 0:
         raise ValueError("log-weights must not be empty")
-    if np.any(np.isnan(log_w)) or np.any(log_w == np.inf):
+    top = log_w.max()  # NaN if any is NaN, +inf if any is +inf: one check for both
+    if not top < np.inf:
         raise ValueError("log-weights must not contain NaN or +inf")
-    top = log_w.max()
     if top == -np.inf:
         return np.full(log_w.size, 1.0 / log_w.size)
     w = np.exp(log_w - top)
@@ -243,6 +243,8 @@ def _check_weights(weights) -> np.ndarray:
     w = np.asarray(weights, dtype=float)
     if w.ndim != 1 or w.size == 0:
         raise ValueError(f"weights must be a non-empty 1-D array, got shape {w.shape}")
+    if w.min() >= 0 and 0 < w.sum() < np.inf:  # the usual case, in two reductions (NaN fails them)
+        return w
     if not np.all(np.isfinite(w)):
         raise ValueError("weights must be finite (no NaN or inf); use log-weights and normalized_weights for tiny likelihoods")
     if np.any(w < 0):

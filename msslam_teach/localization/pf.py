@@ -351,13 +351,19 @@ class ParticleFilter:
             # written out: this is the hot path)
             ll = np.zeros(n)
             spoke = np.zeros(n, dtype=bool)
+            everyone = False  # some sensor spoke at every particle
             table = self.config.sensor_weights
             with np.errstate(divide="ignore"):
                 for name, w in per.items():  # a handful of sensors
+                    c = table.get(name, 1.0)
                     ok = ~np.isnan(w)
-                    spoke |= ok
-                    ll += np.where(ok, table.get(name, 1.0) * np.log(np.where(ok, w, 1.0)), 0.0)
-            return np.where(spoke, ll, np.nan)
+                    if ok.all():  # the usual case: no masking needed
+                        everyone = True
+                        ll += np.log(w) if c == 1.0 else c * np.log(w)
+                    else:
+                        spoke |= ok
+                        ll += np.where(ok, c * np.log(np.where(ok, w, 1.0)), 0.0)
+            return ll if everyone or spoke.all() else np.where(spoke, ll, np.nan)
         fused = self._fuse_values(per, n, self.config.fusion)
         with np.errstate(divide="ignore"):
             return np.log(fused)
