@@ -39,6 +39,8 @@ def check_scan(scan) -> RangeScan:
     if not isinstance(scan, RangeScan):
         raise ValueError(f"an IR reading must hold a RangeScan, got {type(scan).__name__}")
     r = scan.ranges
+    if (r >= 0).all() and np.isfinite(scan.angles).all():  # the usual case: inf passes, NaN and < 0 do not
+        return scan
     if np.isnan(r).any():
         i = int(np.flatnonzero(np.isnan(r))[0])
         raise ValueError(f"IR scan range {i} is NaN; expected a distance in inches or inf (out of range)")
@@ -60,20 +62,27 @@ def scan_points(scan: RangeScan):
     run : (N,) int ndarray
         Run label: consecutive beams with a finite range and no range jump.
     """
+    x, y, run = _scan_xy(scan)
+    return np.column_stack([x, y]), run
+
+
+def _scan_xy(scan: RangeScan):
+    """:func:`scan_points` as separate ``x``, ``y`` arrays (no stacking)."""
     ok = np.isfinite(scan.ranges)
     a = scan.angles[ok]
     r = scan.ranges[ok]
-    pts = np.column_stack([r * np.cos(a), r * np.sin(a)])
-    if len(pts) == 0:
-        return pts, np.zeros(0, dtype=int)
+    x, y = r * np.cos(a), r * np.sin(a)
+    if len(x) == 0:
+        return x, y, np.zeros(0, dtype=int)
     beam = np.flatnonzero(ok)
-    gap = np.diff(beam) > 1
-    step = np.hypot(*np.diff(pts, axis=0).T)
-    spacing = np.abs(np.diff(a))
+    gap = (beam[1:] - beam[:-1]) > 1
+    step = np.hypot(x[1:] - x[:-1], y[1:] - y[:-1])
+    spacing = np.abs(a[1:] - a[:-1])
     # a jump: far more than the beam spacing and the range noise explain
     jump = step > np.maximum(4.0, 4.0 * np.minimum(r[:-1], r[1:]) * spacing)
-    run = np.concatenate([[0], np.cumsum(gap | jump)])
-    return pts, run
+    run = np.zeros(len(x), dtype=np.intp)
+    np.cumsum(gap | jump, out=run[1:])
+    return x, y, run
 
 
 def window_angles(points: np.ndarray, run: np.ndarray, window: int):
@@ -209,20 +218,19 @@ _MERGE_COS = float(np.cos(np.deg2rad(10.0)))
 """Neighbouring lines closer than 10° to collinear are merged."""
 
 
-def _sm_corners(points, run, threshold, split_distance, min_points, min_length):
-    """Split and merge over every run of ``points`` (see the module docstring).
+def _sm_corners(x, y, run, threshold, split_distance, min_points, min_length):
+    """Split and merge over every run of the points ``(x, y)`` (see the module docstring).
 
     The scan's few lines are handled as Python floats, and all first line
     fits are done at once (:func:`_fit_lines`): on a scan of a few hundred
     samples the cost is NumPy call overhead, not arithmetic.
     """
-    if len(points) == 0:
+    if len(x) == 0:
         return np.zeros((0, 2))
-    x, y = np.ascontiguousarray(points[:, 0]), np.ascontiguousarray(points[:, 1])
     xl, yl = x.tolist(), y.tolist()
     cut = np.flatnonzero(np.diff(run)) + 1
     starts = [0] + cut.tolist()
-    ends = cut.tolist() + [len(points)]
+    ends = cut.tolist() + [len(x)]
     pieces = []  # (first, last) over all runs, in scan order
     runs = []  # run number of each piece
     for r, (s, e) in enumerate(zip(starts, ends)):  # a few runs per scan
@@ -247,7 +255,7 @@ def _sm_corners(points, run, threshold, split_distance, min_points, min_length):
             merged.append(None)
         elif merged and owner[-1] == r and merged[-1] is not None and abs(merged[-1][2] * line[2] + merged[-1][3] * line[3]) > _MERGE_COS:
             a0 = spans[-1][0]
-            c, d = _fit_line(points[a0 : pb + 1])
+            c, d = _fit_line(np.column_stack([x[a0 : pb + 1], y[a0 : pb + 1]]))
             merged[-1] = (float(c[0]), float(c[1]), float(d[0]), float(d[1]))
             spans[-1] = (a0, pb)
             continue
@@ -329,10 +337,11 @@ def extract_corners(scan: RangeScan, method: str = "window", threshold: float = 
             raise ValueError(f"corner {name} must be a finite number >= 0 in, got {v!r}")
     if isinstance(min_points, bool) or not isinstance(min_points, (int, np.integer)) or min_points < 2:
         raise ValueError(f"corner min_points must be a whole number >= 2, got {min_points!r}")
-    points, run = scan_points(scan)
     if method == "window":
+        points, run = scan_points(scan)
         return _window_corners(points, run, int(window), threshold, min_arm, int(smooth))
-    return _sm_corners(points, run, threshold, split_distance, int(min_points), min_length)
+    x, y, run = _scan_xy(scan)
+    return _sm_corners(x, y, run, threshold, split_distance, int(min_points), min_length)
 
 
 def to_world(corners: np.ndarray, pose) -> np.ndarray:

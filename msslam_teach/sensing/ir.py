@@ -123,6 +123,8 @@ class IRCornerModel(SensorModel):
         if K == 0 or M == 0:
             return np.full(P, np.nan)
         sa, sc, phi = self._sigmas(c)
+        ia, ic = 1.0 / sa**2, 1.0 / sc**2  # (K,)
+        mx, my = self.map_corners[:, 0], self.map_corners[:, 1]
         out = np.empty(P)
         block = max(1, _CHUNK // (K * M))
         for lo in range(0, P, block):  # blocks of poses, to bound memory
@@ -131,13 +133,20 @@ class IRCornerModel(SensorModel):
             cos, sin = np.cos(th), np.sin(th)
             wx = p[:, 0:1] + cos * c[None, :, 0] - sin * c[None, :, 1]  # (B, K)
             wy = p[:, 1:2] + sin * c[None, :, 0] + cos * c[None, :, 1]
-            ex = wx[:, :, None] - self.map_corners[None, None, :, 0]  # (B, K, M)
-            ey = wy[:, :, None] - self.map_corners[None, None, :, 1]
             psi = th + phi[None, :]
-            ux, uy = np.cos(psi)[:, :, None], np.sin(psi)[:, :, None]
-            ea = (ex * ux + ey * uy) / sa[None, :, None]
-            ec = (-ex * uy + ey * ux) / sc[None, :, None]
-            out[lo : lo + block] = np.exp(-0.5 * (ea**2 + ec**2)).sum(axis=(1, 2)) / K
+            ux, uy = np.cos(psi), np.sin(psi)
+            # (e.u / s_along)^2 + (e.n / s_across)^2 as the quadratic form
+            # qxx ex^2 + 2 qxy ex ey + qyy ey^2: its (B, K) coefficients are
+            # cheap, and the (B, K, M) work shrinks to a few products
+            qxx = -0.5 * (ux * ux * ia + uy * uy * ic)
+            qxy = -(ux * uy * (ia - ic))  # -0.5 * 2
+            qyy = -0.5 * (uy * uy * ia + ux * ux * ic)
+            ex = wx[:, :, None] - mx  # (B, K, M)
+            ey = wy[:, :, None] - my
+            g = ex * ex * qxx[:, :, None]
+            g += ex * ey * qxy[:, :, None]
+            g += ey * ey * qyy[:, :, None]
+            out[lo : lo + block] = np.exp(g, out=g).sum(axis=(1, 2)) / K
         return self.config.floor + out
 
     # -- the probability map ----------------------------------------------
