@@ -191,7 +191,7 @@ def _split(x, y, xl, yl, a, b, split_distance, min_points):
     pieces share their end sample.
     """
     stack, done = [(a, b)], []
-    lo, hi = min_points - 1, 1 - min_points  # candidate split samples: not within min_points of an end
+    edge = min_points - 1  # candidate split samples: not within min_points of an end
     while stack:
         a, b = stack.pop()
         if b - a + 1 < 2 * min_points:
@@ -200,15 +200,17 @@ def _split(x, y, xl, yl, a, b, split_distance, min_points):
         xa, ya = xl[a], yl[a]
         chx, chy = xl[b] - xa, yl[b] - ya
         length = math.hypot(chx, chy)
-        rx, ry = x[a : b + 1] - xa, y[a : b + 1] - ya
+        # distances of the candidate samples only, from the chord a-b
+        rx, ry = x[a + edge : b - edge + 1] - xa, y[a + edge : b - edge + 1] - ya
         if length < 1e-9:
             d = np.hypot(rx, ry)
         else:
             d = np.abs(rx * chy - ry * chx) / length
-        k = int(np.argmax(d[lo : len(d) + hi])) + lo
+        k = int(d.argmax())
         if d[k] > split_distance:
-            stack.append((a + k, b))
-            stack.append((a, a + k))
+            k += a + edge
+            stack.append((k, b))
+            stack.append((a, k))
         else:
             done.append((a, b))
     return sorted(done)
