@@ -19,6 +19,7 @@ suspicious steps in a row are a kidnapping.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -149,13 +150,14 @@ class KidnapDetector:
         self.since_reset += 1
         ratios, fresh = [], {}
         for name, score in scores.items():
-            if name not in cfg.sensors or score is None or not np.isfinite(score) or score <= 0:
+            if name not in cfg.sensors or score is None or not math.isfinite(score) or score <= 0:
                 continue
             base = self.baseline.get(name)
             if base is not None:
                 ratios.append(min(score / base, 1.0))
             fresh[name] = score
-        self.ratio = float(np.exp(np.mean(np.log(ratios)))) if ratios else float("nan")
+        # geometric mean of the ratios (plain floats: a handful of sensors)
+        self.ratio = math.exp(sum(math.log(r) for r in ratios) / len(ratios)) if ratios else float("nan")
         low = bool(ratios) and (self.ratio < cfg.threshold or min(ratios) < cfg.veto)
         if not low:
             # learn the normal level from healthy steps only (and a sensor's

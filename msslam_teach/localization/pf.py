@@ -322,7 +322,7 @@ class ParticleFilter:
             w = np.asarray(model.weight(reading, poses), dtype=float)
             if w.shape != (len(poses),):
                 raise ValueError(f"sensor model {name!r} returned shape {w.shape} for {len(poses)} poses")
-            if np.all(np.isnan(w)):
+            if np.isnan(w).all():
                 continue
             out[name] = w
         return out
