@@ -243,16 +243,15 @@ def _sm_corners(x, y, run, threshold, split_distance, min_points, min_length):
         runs += [r] * len(got)
     if not pieces:
         return np.zeros((0, 2))
-    a, b = np.array(pieces).T
-    ok = (b - a + 1 >= min_points) & (np.hypot(x[b] - x[a], y[b] - y[a]) >= min_length)
-    fits = np.full((len(a), 4), np.nan)
-    if ok.any():
-        fits[ok] = np.column_stack(_fit_lines(x, y, a[ok], b[ok]))
-    fits = fits.tolist()
+    # a piece makes a line if it has enough samples and is long enough
+    ok = [pb - pa + 1 >= min_points and math.hypot(xl[pb] - xl[pa], yl[pb] - yl[pa]) >= min_length for pa, pb in pieces]
+    lines = [pc for pc, good in zip(pieces, ok) if good]
+    fits = iter(np.column_stack(_fit_lines(x, y, *np.array(lines).T)).tolist() if lines else ())
     corners = []
     # merge: neighbouring lines of a run that are nearly collinear become one
     merged, spans, owner = [], [], []
-    for (pa, pb), r, line, good in zip(pieces, runs, fits, ok.tolist()):
+    for (pa, pb), r, good in zip(pieces, runs, ok):
+        line = next(fits) if good else None
         if not good:
             merged.append(None)
         elif merged and owner[-1] == r and merged[-1] is not None and abs(merged[-1][2] * line[2] + merged[-1][3] * line[3]) > _MERGE_COS:
