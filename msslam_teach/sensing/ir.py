@@ -72,6 +72,29 @@ class IRConfig:
             raise ValueError(f"ir.corner_method {self.corner_method!r} is not known; expected one of {', '.join(METHODS)}")
 
 
+def _exp_in_place(g: np.ndarray) -> np.ndarray:
+    """``exp(g)`` into ``g``, bit for bit, without NumPy's slow underflow path.
+
+    Most (pose, detected corner, map corner) pairs are far apart, so most
+    exponents are hugely negative. NumPy's vectorized ``exp`` handles every
+    element whose result is tiny (``g < -700``, a result below 1e-304) on a slow
+    scalar path, about 15 times the normal cost. Here those elements are set
+    to 0, their result, directly; the thin band whose result is a subnormal
+    or tiny number (``-746 <= g < -700``, rare) is computed as before.
+    """
+    far = g < -700.0
+    if not far.any():
+        return np.exp(g, out=g)
+    band = far & (g >= -746.0)
+    sub = np.exp(g[band]) if band.any() else None
+    np.maximum(g, -700.0, out=g)
+    np.exp(g, out=g)
+    g[far] = 0.0
+    if sub is not None:
+        g[band] = sub
+    return g
+
+
 class IRCornerModel(SensorModel):
     """IR scan → corners → sum of 2-D Gaussians against the map corners (Alg. 4).
 
@@ -146,7 +169,7 @@ class IRCornerModel(SensorModel):
             g = ex * ex * qxx[:, :, None]
             g += ex * ey * qxy[:, :, None]
             g += ey * ey * qyy[:, :, None]
-            out[lo : lo + block] = np.exp(g, out=g).sum(axis=(1, 2)) / K
+            out[lo : lo + block] = _exp_in_place(g).sum(axis=(1, 2)) / K
         return self.config.floor + out
 
     # -- the probability map ----------------------------------------------
