@@ -166,9 +166,14 @@ class IRCornerModel(SensorModel):
             qyy = -0.5 * (uy * uy * ia + ux * ux * ic)
             ex = wx[:, :, None] - mx  # (B, K, M)
             ey = wy[:, :, None] - my
-            g = ex * ex * qxx[:, :, None]
-            g += ex * ey * qxy[:, :, None]
-            g += ey * ey * qyy[:, :, None]
+            g = ex * ex
+            g *= qxx[:, :, None]
+            ex *= ey  # ex is not needed any more: reuse its memory
+            ex *= qxy[:, :, None]
+            g += ex
+            ey *= ey
+            ey *= qyy[:, :, None]
+            g += ey
             out[lo : lo + block] = _exp_in_place(g).sum(axis=(1, 2)) / K
         return self.config.floor + out
 
