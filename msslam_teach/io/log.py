@@ -84,7 +84,8 @@ class LogWriter:
         self._fh.write(json.dumps(obj, separators=(",", ":"), allow_nan=False) + "\n")
         self._fh.flush()
 
-    def write_step(self, control: Control, scan: Scan, truth=None) -> None:
+    def write_step(self, control: Control, scan: Scan, truth=None, extra: dict | None = None) -> None:
+        """Write one step; ``extra`` adds fields to the line (the lab's link exchanges)."""
         line = {
             "step": self.steps,
             "control": {
@@ -96,6 +97,7 @@ class LogWriter:
             "readings": [reading_to_json(r) for r in scan],
             "truth": None if truth is None else [float(v) for v in truth],
         }
+        line.update(extra or {})
         self._write(line)
         self.steps += 1
 

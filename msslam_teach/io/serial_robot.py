@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import serial
 
-from msslam_teach.io.log import LogWriter, reading_to_json
+from msslam_teach.io.log import LogWriter
 from msslam_teach.io.protocol import (
     ERR_BUSY,
     ERR_CRC,
@@ -419,20 +419,7 @@ class _LinkLogWriter(LogWriter):
     """A :class:`LogWriter` whose step lines also carry the step's exchanges."""
 
     def write_step(self, control, scan, truth=None, link=None) -> None:
-        line = {
-            "step": self.steps,
-            "control": {
-                "turn_requested": float(control.turn_requested),
-                "drive_requested": float(control.drive_requested),
-                "turn": float(control.turn),
-                "drive": float(control.drive),
-            },
-            "readings": [reading_to_json(r) for r in scan],
-            "truth": None if truth is None else [float(v) for v in truth],
-            "link": list(link or []),
-        }
-        self._write(line)
-        self.steps += 1
+        super().write_step(control, scan, truth, extra={"link": list(link or [])})
 
 
 def read_link_stats(path) -> dict:

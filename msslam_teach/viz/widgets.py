@@ -12,6 +12,7 @@ one message from the kernel and nothing back.
 
 from __future__ import annotations
 
+import base64
 import io
 
 
@@ -33,15 +34,14 @@ def show_figure(output, fig, dpi: int = 80, close: bool = True) -> None:
     close : bool
         Close the figure afterwards (the PNG is all the panel keeps).
     """
-    from IPython.display import Image
-
-    data = figure_png(fig, dpi=dpi)
+    data = base64.b64encode(figure_png(fig, dpi=dpi)).decode("ascii")
     if close:
         import matplotlib.pyplot as plt
 
         plt.close(fig)
-    output.outputs = ()
-    output.append_display_data(Image(data=data, format="png"))
+    # the display_data message a kernel would send, written straight into the
+    # widget's state (no IPython shell or formatter needed)
+    output.outputs = ({"output_type": "display_data", "data": {"image/png": data, "text/plain": "<Figure>"}, "metadata": {}},)
 
 
 def static_interactive(draw, **controls):
