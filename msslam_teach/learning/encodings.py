@@ -18,6 +18,7 @@ and returns a ``float32`` tensor of shape ``(N, width)``.
 from __future__ import annotations
 
 import math
+from abc import ABC, abstractmethod
 
 import numpy as np
 import torch
@@ -42,7 +43,7 @@ def _cell(cell):
     return float(cell)
 
 
-class Encoding:
+class Encoding(ABC):
     """Base class: validates positions and turns them into network inputs.
 
     Parameters
@@ -58,9 +59,9 @@ class Encoding:
         self.size = _size(size)
 
     @property
+    @abstractmethod
     def width(self) -> int:
         """Number of network inputs."""
-        raise NotImplementedError
 
     def check(self, xy) -> np.ndarray:
         """``xy`` as a validated (N, 2) float array inside the room."""
@@ -82,8 +83,9 @@ class Encoding:
             raise ValueError(f"position {bad} {xy[bad].tolist()} lies outside the {w:g} x {h:g} in map this {self.name} encoding was built for")
         return xy
 
+    @abstractmethod
     def encode_numpy(self, xy) -> np.ndarray:
-        raise NotImplementedError
+        """The encoded inputs as an (N, width) float array."""
 
     def encode(self, xy) -> torch.Tensor:
         """Network inputs for positions ``xy`` (N, 2) in inches -> (N, width) float32 tensor."""

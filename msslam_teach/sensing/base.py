@@ -18,6 +18,7 @@ draws them the right way up.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
@@ -175,7 +176,7 @@ def finite_number(value, what: str) -> float:
     return v
 
 
-class SensorModel:
+class SensorModel(ABC):
     """Base of every sensor algorithm (thesis §5.1.2, §6.1, Fig. 6.1).
 
     Subclasses set :attr:`sensor` and implement :meth:`weight`; they override
@@ -195,6 +196,7 @@ class SensorModel:
     world = None
 
     # -- the four methods --------------------------------------------------
+    @abstractmethod
     def weight(self, reading: Reading, poses) -> np.ndarray:
         """Likelihood of ``reading`` at each pose.
 
@@ -209,7 +211,6 @@ class SensorModel:
         (P,) ndarray
             Non-negative likelihoods; NaN where the sensor has no opinion.
         """
-        raise NotImplementedError
 
     def log_weight(self, reading: Reading, poses) -> np.ndarray:
         """``log`` of :meth:`weight` (``-inf`` where the weight is 0, NaN kept)."""

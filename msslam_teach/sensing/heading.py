@@ -12,6 +12,7 @@ particles, they score the heading:
 
 from __future__ import annotations
 
+from abc import abstractmethod
 from dataclasses import dataclass
 
 import numpy as np
@@ -62,8 +63,9 @@ class _HeadingModel(SensorModel):
         self.world = world
         self.config = config or HeadingConfig()
 
+    @abstractmethod
     def predicted_heading(self, reading) -> float:
-        raise NotImplementedError
+        """The heading (rad) the reading says the robot has."""
 
     def weight(self, reading, poses) -> np.ndarray:
         """Heading likelihood at each pose, ``(P,)``."""

@@ -30,21 +30,24 @@ reading of that type arrives (App. C.2, "lazy initialization").
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
+
 import numpy as np
 
 from msslam_teach.io.types import RangeScan, Reading
 from msslam_teach.slam.landmarks import LandmarkConfig, LandmarkMaps, points_to_observations
 
 
-class SlamSensor:
+class SlamSensor(ABC):
     """Base of the FastSLAM sensor algorithms (thesis Fig. 6.1, the abstract sensor)."""
 
     name: str = ""
     has_map: bool = False
     """Whether :meth:`likelihood_grid` covers the whole room (known map)."""
 
-    def log_weight(self, reading: Reading, poses: np.ndarray) -> np.ndarray:  # pragma: no cover - interface
-        raise NotImplementedError
+    @abstractmethod
+    def log_weight(self, reading: Reading, poses: np.ndarray) -> np.ndarray:
+        """Per-particle log-likelihood of ``reading`` at ``poses`` (P, 3); NaN = no opinion."""
 
     def weight(self, reading: Reading, poses: np.ndarray) -> np.ndarray:
         """``exp`` of :meth:`log_weight` (NaN kept)."""

@@ -18,6 +18,7 @@ when drawing happens:
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from collections import defaultdict
 from pathlib import Path
 
@@ -26,7 +27,7 @@ import numpy as np
 MODES = ("live", "file", "movie", "last")
 
 
-class Visualization:
+class Visualization(ABC):
     """A single plot that subscribes to some kinds of data.
 
     Subclasses set :attr:`kinds` and implement :meth:`draw`; the default
@@ -43,8 +44,9 @@ class Visualization:
         if kind in self.kinds:
             self.data[kind].append(data)
 
-    def draw(self, ax) -> None:  # pragma: no cover - interface
-        raise NotImplementedError
+    @abstractmethod
+    def draw(self, ax) -> None:
+        """Draw the data so far on the matplotlib axis ``ax``."""
 
     def snapshot(self) -> dict:
         """A copy of the data so far (what a movie frame needs)."""

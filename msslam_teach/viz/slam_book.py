@@ -1085,7 +1085,10 @@ def _widgets():
 
 
 class _Panel(_widgets().VBox):
-    """An ``ipywidgets.VBox`` with ``controls``, an ``output``, and a redraw on every change."""
+    """An ``ipywidgets.VBox`` with ``controls``, an ``output``, and a redraw on every change.
+
+    Subclasses define ``draw(**params) -> Figure``; :meth:`redraw` calls it with the widget values.
+    """
 
     def _finish(self, rows):
         self.output = _widgets().Output()
@@ -1098,9 +1101,6 @@ class _Panel(_widgets().VBox):
 
     def _on_change(self, change) -> None:
         self.redraw()
-
-    def draw(self, **params):  # pragma: no cover - interface
-        raise NotImplementedError
 
     def redraw(self) -> None:
         """Draw with the current widget values into the output (no capture: see :mod:`msslam_teach.viz.widgets`)."""
