@@ -2,7 +2,6 @@
 
 import json
 import os
-import threading
 
 import numpy as np
 import pytest
@@ -18,16 +17,8 @@ from msslam_teach.sim.route import plan_route
 from msslam_teach.world.builtin import load_map
 
 
-def _our_threads():
-    # tqdm keeps one monitor thread per process by design; every other thread must be gone
-    return {t for t in threading.enumerate() if t.name != "tqdm_monitor"}
-
-
-@pytest.fixture(autouse=True)
-def no_leftover_threads():
-    before = _our_threads()
-    yield
-    assert _our_threads() == before
+# every test here must stop the threads it starts (fixture in conftest.py)
+pytestmark = pytest.mark.usefixtures("no_leftover_threads")
 
 
 @pytest.fixture(scope="module")

@@ -1,7 +1,6 @@
 """The virtual robot: protocol answers, the seq cache, faults, busy, STOP, the dead-man timer, transports."""
 
 import socket
-import threading
 
 import numpy as np
 import pytest
@@ -11,16 +10,8 @@ from msslam_teach.io import protocol as P
 from msslam_teach.io.virtual_robot import LinkFaults, VirtualRobot, VirtualRobotServer, corrupt_line
 
 
-def _our_threads():
-    # tqdm keeps one monitor thread per process by design; every other thread must be gone
-    return {t for t in threading.enumerate() if t.name != "tqdm_monitor"}
-
-
-@pytest.fixture(autouse=True)
-def no_leftover_threads():
-    before = _our_threads()
-    yield
-    assert _our_threads() == before
+# every test here must stop the threads it starts (fixture in conftest.py)
+pytestmark = pytest.mark.usefixtures("no_leftover_threads")
 
 
 class FakeClock:
