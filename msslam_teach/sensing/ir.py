@@ -34,6 +34,8 @@ from msslam_teach.sensing.base import GridSpec, SensorModel, as_generator, check
 from msslam_teach.sensing.corners import METHODS, extract_corners
 
 _CHUNK = 200_000  # pose x pair elements per block when evaluating on poses
+_POSE_MAJOR = 512  # from this many poses on, the pairs are laid out pose-major
+_CHUNK_POSE_MAJOR = 32_768  # elements per block then (a few hundred kB: stays in cache)
 
 
 @dataclass(frozen=True)
@@ -95,6 +97,35 @@ def _exp_in_place(g: np.ndarray) -> np.ndarray:
     return g
 
 
+def _pairwise_rows(rows: np.ndarray) -> np.ndarray:
+    """Column sums of ``rows`` ``(n, B)``, bit for bit equal to summing each column
+    as one contiguous run of ``n`` numbers with ``numpy.sum``.
+
+    NumPy sums a contiguous run pairwise: fewer than 8 numbers one after
+    another; up to 128 in eight interleaved partial sums, combined as
+    ``((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))``, then the rest one
+    by one; more, as the sum of two halves (the first a multiple of 8 long).
+    Here the same additions happen, each over all ``B`` columns at once, so
+    the pose-major IR weight gives exactly the numbers of the pose-minor one.
+    """
+    n = rows.shape[0]
+    if n < 8:
+        res = rows[0].copy()
+        for i in range(1, n):
+            res += rows[i]
+        return res
+    if n <= 128:
+        n8 = n - n % 8
+        r = rows[:n8].reshape(n8 // 8, 8, -1).sum(axis=0) if n8 > 8 else rows[:8].copy()  # r[j] = rows[j] + rows[j + 8] + ...
+        res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+        for i in range(n8, n):
+            res += rows[i]
+        return res
+    half = n // 2
+    half -= half % 8
+    return _pairwise_rows(rows[:half]) + _pairwise_rows(rows[half:])
+
+
 class IRCornerModel(SensorModel):
     """IR scan → corners → sum of 2-D Gaussians against the map corners (Alg. 4).
 
@@ -148,8 +179,10 @@ class IRCornerModel(SensorModel):
         sa, sc, phi = self._sigmas(c)
         ia, ic = 1.0 / sa**2, 1.0 / sc**2  # (K,)
         mx, my = self.map_corners[:, 0], self.map_corners[:, 1]
+        pose_major = P >= _POSE_MAJOR
         out = np.empty(P)
-        block = max(1, _CHUNK // (K * M))
+        chunk = _CHUNK_POSE_MAJOR if pose_major else _CHUNK
+        block = max(1, chunk // (K * M))
         for lo in range(0, P, block):  # blocks of poses, to bound memory
             p = poses[lo : lo + block]
             th = p[:, 2:3]
@@ -164,17 +197,29 @@ class IRCornerModel(SensorModel):
             qxx = -0.5 * (ux * ux * ia + uy * uy * ic)
             qxy = -(ux * uy * (ia - ic))  # -0.5 * 2
             qyy = -0.5 * (uy * uy * ia + ux * ux * ic)
-            ex = wx[:, :, None] - mx  # (B, K, M)
-            ey = wy[:, :, None] - my
+            if pose_major:
+                # (K, M, B): every array operation runs along the poses (long,
+                # contiguous) instead of along the M map corners (a dozen)
+                wx, wy, qxx, qxy, qyy = (np.ascontiguousarray(a.T)[:, None, :] for a in (wx, wy, qxx, qxy, qyy))
+                ex = wx - mx[:, None]  # (K, M, B)
+                ey = wy - my[:, None]
+            else:
+                qxx, qxy, qyy = qxx[:, :, None], qxy[:, :, None], qyy[:, :, None]
+                ex = wx[:, :, None] - mx  # (B, K, M)
+                ey = wy[:, :, None] - my
             g = ex * ex
-            g *= qxx[:, :, None]
+            g *= qxx
             ex *= ey  # ex is not needed any more: reuse its memory
-            ex *= qxy[:, :, None]
+            ex *= qxy
             g += ex
             ey *= ey
-            ey *= qyy[:, :, None]
+            ey *= qyy
             g += ey
-            out[lo : lo + block] = _exp_in_place(g).sum(axis=(1, 2)) / K
+            g = _exp_in_place(g)
+            if pose_major:
+                out[lo : lo + block] = _pairwise_rows(g.reshape(K * M, -1)) / K
+            else:
+                out[lo : lo + block] = g.sum(axis=(1, 2)) / K
         return self.config.floor + out
 
     # -- the probability map ----------------------------------------------
