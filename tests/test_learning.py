@@ -219,6 +219,44 @@ def test_training_is_deterministic_for_a_seed():
     assert a.curve[-1, 0] < 0.5 * a.curve[0, 0]  # it learns
 
 
+def test_backprop_gives_the_autograd_gradients():
+    from msslam_teach.learning.network import JoistNet, backprop
+
+    gen = torch.Generator().manual_seed(7)
+    for X in (BinEncoding(SIZE).encode(np.random.default_rng(1).uniform(0, 100, (64, 2))), torch.randn(17, 5, generator=gen)):
+        net = JoistNet(X.shape[1], 50, generator=gen)
+        t = torch.sign(torch.randn(len(X), generator=gen))
+        torch.mean((net(X) - t) ** 2).backward()
+        mine = backprop(net, X, t)
+        for p, g in zip(net.parameters(), mine):
+            assert g.shape == p.shape
+            torch.testing.assert_close(g, p.grad, rtol=1e-5, atol=1e-7)
+
+
+def test_training_follows_torch_sgd_with_momentum():
+    # the hand-written update must walk the same path as torch.optim.SGD driven by autograd
+    from msslam_teach.learning.network import JoistNet
+
+    tr, va, te = _small_problem(n=300)
+    cfg = TrainConfig(max_epochs=5, seed=2, batch_size=32, patience=100)
+    ours = train_network(tr, va, te, cfg)
+    gen = torch.Generator().manual_seed(2)
+    net = JoistNet(tr[0].shape[1], 50, generator=gen)
+    opt = torch.optim.SGD(net.parameters(), lr=cfg.lr, momentum=cfg.momentum)
+    X, t = tr[0], torch.as_tensor(tr[1], dtype=torch.float32)
+    for _ in range(5):
+        perm = torch.randperm(len(X), generator=gen)
+        for start in range(0, len(X), 32):
+            idx = perm[start:start + 32]
+            opt.zero_grad()
+            torch.mean((net(X[idx]) - t[idx]) ** 2).backward()
+            opt.step()
+    with torch.no_grad():
+        ref = float(torch.mean((net(X) - t) ** 2))
+    assert ours.curve[5, 0] == pytest.approx(ref, rel=1e-4)
+    assert ours.curve[5, 0] < 0.7 * ours.curve[0, 0]
+
+
 def test_early_stopping_keeps_the_best_weights():
     tr, va, te = _small_problem(n=300)
     rng = np.random.default_rng(0)

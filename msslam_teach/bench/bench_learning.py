@@ -2,8 +2,11 @@
 
 One training run as in thesis §4.3.1: bin encoding (200 inputs), 2,000
 uniform perfect samples on the default map, at most 1,000 epochs with early
-stopping. A second figure times a run forced to all 1,000 epochs (patience
-larger than the limit), the worst case of the same training.
+stopping (the thesis' setting, and the Must-show: under 20 s on two cores).
+A second figure times a run forced to all 1,000 epochs (patience larger than
+the limit), the worst case of the same training; ``quick`` forces 100.
+Both record plain and balanced grid accuracy (the balanced one decides, see
+:mod:`msslam_teach.learning.experiments`).
 """
 
 from __future__ import annotations
@@ -20,14 +23,18 @@ def run(quick: bool = False) -> dict:
     out = {
         "encoding": "bin",
         "samples": r.experiment.samples,
-        "bin_run_seconds": r.train.seconds,
-        "bin_run_wall_seconds": wall,
-        "bin_run_epochs": r.train.epochs,
-        "bin_run_grid_accuracy": r.accuracy["grid"],
-        "seconds_per_epoch": r.train.seconds / max(1, r.train.epochs),
+        "batch_size": r.experiment.batch_size,
+        "early_stopped_seconds": r.train.seconds,
+        "early_stopped_wall_seconds": wall,
+        "early_stopped_epochs": r.train.epochs,
+        "early_stopped_grid_accuracy": r.accuracy["grid"],
+        "early_stopped_balanced_accuracy": r.accuracy["balanced"],
+        "ms_per_epoch": 1000.0 * r.train.seconds / max(1, r.train.epochs),
     }
     epochs = 100 if quick else 1000
     full = run_experiment("4.7", seed=0, max_epochs=epochs, patience=epochs + 1)
-    out[f"bin_{epochs}_epochs_seconds"] = full.train.seconds
-    out["full_run_epochs"] = full.train.epochs
+    out[f"forced_{epochs}_epochs_seconds"] = full.train.seconds
+    out["forced_epochs"] = full.train.epochs
+    out["forced_ms_per_epoch"] = 1000.0 * full.train.seconds / max(1, full.train.epochs)
+    out["forced_balanced_accuracy"] = full.accuracy["balanced"]
     return out

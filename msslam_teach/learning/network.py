@@ -12,6 +12,14 @@ training, validation and test error per epoch, as the thesis plots them.
 Training is deterministic for a given seed on the CPU: the weights are
 initialised and the mini-batches shuffled from one ``torch.Generator``
 seeded by the config, and no global random state is touched.
+
+Speed: the layers are tiny, so the cost of a training step is the number
+of torch calls, not arithmetic. The gradients are written out by hand
+(:func:`backprop`), the momentum update is three multi-tensor calls, each
+epoch shuffles the training set once and slices its batches, the three
+error figures come from one batched forward under ``inference_mode``, and
+torch runs on one thread. A 1,000-epoch bin run went from 20–29 s to a
+few seconds (``msslam-teach bench --only learning``).
 """
 
 from __future__ import annotations
@@ -206,51 +214,131 @@ def train_network(train, val, test=None, config: TrainConfig | None = None, prog
         torch.set_num_threads(old_threads)
 
 
+def backprop(model: JoistNet, X: torch.Tensor, t: torch.Tensor) -> tuple[torch.Tensor, ...]:
+    """Gradients of the mean squared error of ``model`` on one batch, by backpropagation.
+
+    The network is small and fixed (inputs -> tanh layer -> linear output),
+    so the chain rule is written out instead of taping every operation for
+    autograd; on a batch of 64 that is about four times faster and gives
+    the same gradients to float rounding (a test compares them). With
+    ``a = X W1ᵀ + b1``, ``h = tanh(a)``, ``y = h w2ᵀ + b2`` and
+    ``E = mean((y - t)²)``:
+
+    ``e = 2 (y - t) / B``, ``∂E/∂w2 = eᵀ h``, ``∂E/∂b2 = Σ e``,
+    ``δ = (e w2) ⊙ (1 - h²)``, ``∂E/∂W1 = δᵀ X``, ``∂E/∂b1 = Σ δ``.
+
+    Parameters
+    ----------
+    model : JoistNet
+    X : (B, width) tensor
+        Encoded inputs of the batch.
+    t : (B,) tensor
+        Targets (±1 scale).
+
+    Returns
+    -------
+    (∂E/∂W1, ∂E/∂b1, ∂E/∂w2, ∂E/∂b2), in the order of ``model.parameters()``.
+    """
+    W1, b1 = model.hidden.weight.detach(), model.hidden.bias.detach()
+    w2, b2 = model.out.weight.detach(), model.out.bias.detach()
+    return _gradients(W1.t(), b1, w2[0], b2, X, t)
+
+
+def _gradients(W1t, b1, w2, b2, X, t):
+    """:func:`backprop` on the bare tensors: ``W1t`` (width, H), ``b1`` (H,), ``w2`` (H,), ``b2`` (1,)."""
+    h = torch.tanh(torch.addmm(b1, X, W1t))
+    e = torch.mv(h, w2).add_(b2).sub_(t).mul_(2.0 / len(X))
+    delta = torch.outer(e, w2).mul_(1.0 - h * h)
+    return torch.mm(delta.t(), X), delta.sum(0), torch.mv(h.t(), e).unsqueeze(0), e.sum(0, keepdim=True)
+
+
+class _MomentumSGD:
+    """SGD with momentum on a list of tensors, the update of ``torch.optim.SGD``.
+
+    ``v ← μ v + g`` (``v = g`` on the first step), ``p ← p - η v``: three
+    multi-tensor calls per step instead of the optimizer's per-call
+    bookkeeping, which on a network this small costs more than the update.
+    """
+
+    def __init__(self, params, lr, momentum):
+        self.params, self.lr, self.momentum = params, float(lr), float(momentum)
+        self.velocity = None
+
+    def step(self, grads):
+        if self.velocity is None:
+            self.velocity = [g.clone() for g in grads]
+        else:
+            torch._foreach_mul_(self.velocity, self.momentum)
+            torch._foreach_add_(self.velocity, grads)
+        torch._foreach_add_(self.params, self.velocity, alpha=-self.lr)
+
+
+class _Adam:
+    """``torch.optim.Adam`` fed with the gradients of :func:`backprop`."""
+
+    def __init__(self, params, lr):
+        self.params = params
+        self.opt = torch.optim.Adam(params, lr=lr)
+
+    def step(self, grads):
+        for p, g in zip(self.params, grads):
+            p.grad = g
+        self.opt.step()
+
+
 def _train(Xtr, ttr, Xva, tva, Xte, tte, config, progress):
     from tqdm import tqdm
 
     gen = torch.Generator().manual_seed(int(config.seed))
     model = JoistNet(Xtr.shape[1], config.hidden, generator=gen)
-    if config.optimizer == "sgd":
-        opt = torch.optim.SGD(model.parameters(), lr=config.lr, momentum=config.momentum)
-    else:
-        opt = torch.optim.Adam(model.parameters(), lr=config.lr)
+    params = list(model.parameters())
+    # views sharing the parameters' storage, so the in-place updates reach them
+    W1t, b1, w2, b2 = model.hidden.weight.detach().t(), model.hidden.bias.detach(), model.out.weight.detach()[0], model.out.bias.detach()
+    opt = _MomentumSGD(params, config.lr, config.momentum) if config.optimizer == "sgd" else _Adam(params, config.lr)
     n = len(Xtr)
     bs = min(config.batch_size, n)
 
-    def errors():
-        with torch.no_grad():
-            row = [float(torch.mean((model(Xtr) - ttr) ** 2)), float(torch.mean((model(Xva) - tva) ** 2))]
-            row.append(float(torch.mean((model(Xte) - tte) ** 2)) if Xte is not None else float("nan"))
-        return row
+    # the three sets in one batched forward per epoch; their errors as one (3,) tensor
+    sets = [(Xtr, ttr), (Xva, tva)] + ([(Xte, tte)] if Xte is not None else [])
+    X_all = torch.cat([X for X, _ in sets])
+    t_all = torch.cat([t for _, t in sets])
+    which = torch.cat([torch.full((len(X),), i, dtype=torch.int64) for i, (X, _) in enumerate(sets)])
+    counts = torch.tensor([len(X) for X, _ in sets], dtype=torch.float32)
+
+    def errors() -> list:
+        with torch.inference_mode():
+            sq = (model(X_all) - t_all) ** 2
+            row = torch.zeros(len(sets)).index_add_(0, which, sq).div_(counts).tolist()
+        return row + [float("nan")] * (3 - len(row))
 
     t0 = time.perf_counter()
     curve = [errors()]
     best_val, best_epoch = curve[0][1], 0
-    best_state = {k: v.clone() for k, v in model.state_dict().items()}
+    best_state = [p.detach().clone() for p in params]
     stopped = False
     bar = tqdm(range(1, config.max_epochs + 1), desc="training", unit="epoch", disable=not progress, leave=False)
     for epoch in bar:
         perm = torch.randperm(n, generator=gen)
-        for start in range(0, n, bs):
-            idx = perm[start:start + bs]
-            opt.zero_grad(set_to_none=True)
-            loss = torch.mean((model(Xtr[idx]) - ttr[idx]) ** 2)
-            loss.backward()
-            opt.step()
+        with torch.no_grad():
+            for Xb, tb in zip(Xtr.index_select(0, perm).split(bs), ttr.index_select(0, perm).split(bs)):
+                opt.step(_gradients(W1t, b1, w2, b2, Xb, tb))
         row = errors()
         curve.append(row)
         if not np.isfinite(row[0]):
             raise ValueError(f"training diverged at epoch {epoch} (error {row[0]!r}); lower train.learning_rate (now {config.lr:g})")
         if row[1] < best_val - config.min_delta:
             best_val, best_epoch = row[1], epoch
-            best_state = {k: v.clone() for k, v in model.state_dict().items()}
+            with torch.no_grad():
+                for b, p in zip(best_state, params):
+                    b.copy_(p)
         if progress:
             bar.set_postfix(train=f"{row[0]:.3f}", val=f"{row[1]:.3f}", best=best_epoch)
         if epoch - best_epoch >= config.patience:
             stopped = True
             break
     bar.close()
-    model.load_state_dict(best_state)
+    with torch.no_grad():
+        for p, b in zip(params, best_state):
+            p.copy_(b)
     model.eval()
     return TrainResult(model, np.asarray(curve), best_epoch, len(curve) - 1, time.perf_counter() - t0, stopped)
