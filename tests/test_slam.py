@@ -232,3 +232,36 @@ def test_recorder_sees_particles_and_landmarks_without_changing_the_run():
     np.testing.assert_array_equal(with_rec.estimates, plain.estimates)
     assert len(rec.history["particles"]) == 64 and rec.history["particles"][-1].shape == (40, 3)
     assert len(rec.history["landmarks"]) == 64 and len(rec.frames) == 4
+
+
+def test_learned_joist_mixture_likelihood_is_eq_5_3_where_the_map_is_sure():
+    from msslam_teach.io.types import Reading
+    from msslam_teach.sensing.base import GridSpec
+    from msslam_teach.sensing.joist import JoistModel
+    from msslam_teach.slam.sensors import LearnedJoistLikelihood, make_joist
+
+    world = builtin_map("default")
+
+    class Map:  # sure over the joist at 9 <= y < 11, undecided at y >= 50, sure of a gap elsewhere
+        def predict(self, xy):
+            y = np.asarray(xy)[:, 1]
+            return np.where((y >= 9) & (y < 11), 1.0, np.where(y >= 50, 0.0, -1.0))
+
+    poses = np.array([[40.0, 10.0, 0.0], [40.0, 20.0, 0.0], [40.0, 60.0, 0.0]])
+    known = JoistModel(world)
+    mix = make_joist(world, 5, {"joist_map": Map(), "joist_likelihood": "mixture"})
+    assert isinstance(mix.model, LearnedJoistLikelihood)
+    for z in (1.0, 0.0):
+        r = Reading("joist", 0.0, z)
+        w = np.exp(mix.log_weight(r, poses))
+        np.testing.assert_allclose(w[:2], known.weight(r, poses[:2]))  # p = 1 and p = 0: eq. 5.3
+        # p = 1/2: the average of the two, the same for either reading
+        np.testing.assert_allclose(w[2], 0.05 + 0.95 * 0.5 * (1 + np.exp(-0.5 / 0.25**2)))
+    grid = GridSpec.for_world(world)
+    m = mix.likelihood_grid(Reading("joist", 0.0, 1.0), grid)
+    assert m.shape == grid.shape and m[10, 40] == pytest.approx(1.0) and m[20, 40] == pytest.approx(0.05 + 0.95 * np.exp(-8.0))
+    # the Gaussian rule stays the default; a known map ignores the choice
+    assert not isinstance(make_joist(world, 5, {"joist_map": Map()}).model, LearnedJoistLikelihood)
+    assert isinstance(make_joist(world, 5, {"joist_likelihood": "mixture"}).model, JoistModel)
+    with pytest.raises(ValueError, match="joist_likelihood must be"):
+        make_joist(world, 5, {"joist_likelihood": "bernoulli"})

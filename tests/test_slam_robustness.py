@@ -52,6 +52,30 @@ def test_without_recovery_the_filter_stays_lost():
     assert np.median(err) > 20.0
 
 
+def test_a_failed_sensor_does_not_look_like_a_kidnapping():
+    """When the IR stops, its landmarks leave the feature count (not counted as missed)."""
+    from msslam_teach.slam.experiments import FAIL_STEP, SlamExperiment
+    from msslam_teach.slam.robustness import KidnapMonitor, feature_ratio
+
+    expected = []
+
+    def count(slam, control, scan):
+        expected.append(feature_ratio(slam, map_feature_weight=3.0)[1])
+
+    sensors = ("ir", "joist", "light", "compass")
+    failed = SlamExperiment("fail", "IR fails, no kidnapping", sensors, failures={"ir": (FAIL_STEP, None)})
+    for seed in (13, 14):  # the two seeds whose ratio comes closest to the threshold after the failure
+        monitor = KidnapMonitor(KidnapConfig(recover=False))
+        expected.clear()
+        run_experiment(failed, seed, hooks=[monitor, count])
+        ratios = np.array(monitor.ratios)
+        assert monitor.detections == []
+        assert np.all(ratios[FAIL_STEP:] < 0.7)
+        # after the failure only joist, light and compass are expected, 3 features each
+        np.testing.assert_allclose(expected[FAIL_STEP:], 9.0)
+        assert max(expected[:FAIL_STEP]) > 9.0  # the IR landmarks counted while the IR worked
+
+
 def test_kidnap_outcome_by_hand():
     truth = np.zeros((10, 3))
     est = np.zeros((10, 3))

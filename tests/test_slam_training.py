@@ -41,3 +41,92 @@ def test_the_learned_map_comes_from_the_ir_only_run_and_is_used():
     assert pred[0] > 0.3 and pred[1] < -0.3
     assert res.metrics["mse_learned"] != res.metrics["mse_ir_only"]  # the rerun used it
     assert set(res.metrics) >= {"mse_ir_only", "mse_learned", "map_accuracy", "epochs"}
+
+
+class _FakeSlam:
+    """Just what a ParticleLog hook reads from the filter."""
+
+    def __init__(self, poses, weights):
+        from msslam_teach.localization.particles import ParticleSet
+
+        self.particles = ParticleSet.from_poses(poses)
+        self.particles.log_w = np.log(weights)
+        self.resample_steps = []
+        self.last_index = None
+        self.steps = 0
+
+
+def test_paths_follow_each_particle_back_through_the_resamplings():
+    from msslam_teach.io.types import Reading, Scan
+
+    log = ParticleLog()
+    slam = _FakeSlam(np.array([[0.0, 0, 0], [1.0, 0, 0], [2.0, 0, 0]]), np.array([0.2, 0.3, 0.5]))
+    scan = Scan([Reading("joist", 0.0, 1.0)])
+    slam.steps = 1
+    log(slam, None, scan)
+    # resampled after step 1: new particles are copies of old 2, 2, 0
+    slam.resample_steps.append(1)
+    slam.last_index = np.array([2, 2, 0])
+    slam.particles = type(slam.particles).from_poses(np.array([[12.0, 0, 0], [22.0, 0, 0], [10.0, 0, 0]]))
+    slam.steps = 2
+    log(slam, None, Scan([Reading("joist", 1.0, 0.0)]))
+    # and after step 2: copies of 1, 0, 0 (no further step stored)
+    slam.resample_steps.append(2)
+    slam.last_index = np.array([1, 0, 0])
+    slam.particles = type(slam.particles).from_poses(np.array([[23.0, 0, 0], [13.0, 0, 0], [14.0, 0, 0]]))
+    slam.particles.log_w = np.array([0.0, -np.inf, -np.inf])
+    slam.steps = 3
+    log(slam, None, Scan([Reading("joist", 2.0, 1.0)]))
+    np.testing.assert_array_equal(log.parents[1], [2, 2, 0])
+    np.testing.assert_array_equal(log.parents[2], [1, 0, 0])
+    # last particle 0 came from step-2 particle 1, which came from step-1 particle 2
+    np.testing.assert_array_equal(log.ancestors(), [[2, 2, 2], [1, 0, 0], [0, 1, 2]])
+    xy, readings, steps = draw_training_samples(log, 3000, np.random.default_rng(1), draw="paths")
+    # only last particle 0 has weight: its path is x = 2 (step 1), 22 (step 2), 23 (step 3)
+    np.testing.assert_array_equal(np.unique(xy[:, 0]), [2.0, 22.0, 23.0])
+    np.testing.assert_array_equal(xy[:, 0], np.array([2.0, 22.0, 23.0])[steps])
+    np.testing.assert_array_equal(readings, np.array([1.0, 0.0, 1.0])[steps])
+    assert abs((steps == 0).mean() - 1 / 3) < 0.03
+    # the per-step roulette instead draws step 1's particles by step 1's weights
+    xy_s, _r, steps_s = draw_training_samples(log, 3000, np.random.default_rng(1), draw="steps")
+    assert abs(np.mean(xy_s[steps_s == 0, 0] == 2.0) - 0.5) < 0.05
+    with pytest.raises(ValueError, match="draw must be"):
+        draw_training_samples(log, 10, np.random.default_rng(0), draw="laps")
+
+
+def test_a_log_that_missed_a_resampling_refuses_to_guess_the_paths():
+    from msslam_teach.io.types import Reading, Scan
+
+    log = ParticleLog()
+    slam = _FakeSlam(np.zeros((2, 3)), np.array([0.5, 0.5]))
+    slam.steps = 1
+    log(slam, None, Scan([Reading("joist", 0.0, 1.0)]))
+    slam.resample_steps += [1, 2]
+    slam.last_index = np.array([1, 1])
+    slam.steps = 3
+    with pytest.raises(ValueError, match="missed a resampling"):
+        log(slam, None, Scan([Reading("joist", 2.0, 1.0)]))
+
+
+def test_paths_of_a_real_run_are_the_filter_s_lineage():
+    from msslam_teach.slam.training import _slam_run
+    from msslam_teach.slam.fastslam import FastSLAMConfig
+    from msslam_teach.sim.config import NoiseConfig
+    from msslam_teach.world.builtin import load_map
+
+    world = load_map("default")
+    log = ParticleLog()
+    run = _slam_run(world, 3, ("ir",), FastSLAMConfig(), NoiseConfig(), hooks=[log])
+    anc = log.ancestors()
+    assert anc.shape == (64, 100)
+    # resampling every step makes the paths coalesce: early steps have few distinct ancestors
+    assert len(np.unique(anc[5])) < 10 < len(np.unique(anc[-2]))
+    # each stored particle moved one 5-in step (± the motion noise, 1 in) from its parent;
+    # measured from the particle with the same index instead, the step is off by the cloud's spread
+    P = np.stack(log.poses)
+    rows = np.arange(63)[:, None]
+    from_parent = np.hypot(*(P[1:, :, :2] - P[rows, np.stack(log.parents[1:]), :2]).transpose(2, 0, 1))
+    from_same_index = np.hypot(*(P[1:, :, :2] - P[:-1, :, :2]).transpose(2, 0, 1))
+    rms = lambda d: float(np.sqrt(np.mean((d - 5.0) ** 2)))  # noqa: E731
+    assert rms(from_parent) < 1.7 < 2.0 < rms(from_same_index)
+    assert run.estimates.shape == (64, 3)

@@ -154,6 +154,12 @@ class FastSLAM:
         The algorithms created so far, in order of first appearance.
     ignored : list of str
         Reading types that no algorithm handles (reported once each).
+    resample_steps : list of int
+        Steps (counted from 1) after which the particles were resampled.
+    last_index : (P,) int array or None
+        The index of the last resampling: new particle ``j`` is a copy of
+        old particle ``last_index[j]`` (its parent; following the parents
+        back gives each particle's path, the FastSLAM path posterior).
     """
 
     def __init__(self, world, start, config: FastSLAMConfig | None = None, sensors=None, rng=None, recorder=None,
@@ -186,6 +192,7 @@ class FastSLAM:
         self.last_weights: dict = {}
         self.last_fused = None
         self.resample_steps: list[int] = []
+        self.last_index = None
         self.resampler = get_resampler(self.config.resampler)
         # a sensor in the list whose algorithm cannot work on this map is an
         # error now, not at its first reading (e.g. light without a beacon)
@@ -278,6 +285,7 @@ class FastSLAM:
             algo.resample(idx)
         self._resampled = True
         self.resample_steps.append(self.steps)
+        self.last_index = idx
         return idx
 
     def reinitialize(self, poses, keep_map_of: int | None = None) -> None:

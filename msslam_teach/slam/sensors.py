@@ -92,6 +92,63 @@ class ModelSensor(SlamSensor):
         return self.model.candidates(reading, n, rng, heading=heading)
 
 
+class LearnedJoistLikelihood:
+    """A joist reading scored against a *learned* map as a probability of a joist (thesis §6.3).
+
+    The learned map's value ``v`` in [-1, 1] is a regression of the ±1
+    readings on the position, so ``p = (v + 1) / 2`` estimates the chance
+    that the place is over a joist. The reading ``z`` is then either a
+    joist's (about 1) or a gap's (about 0) with the sensor's spread σ, and
+    its likelihood is the mixture
+
+        ``w = floor + (1 - floor) (p g(z - 1) + (1 - p) g(z))``,
+        ``g(d) = exp(-d² / (2 σ²))``,
+
+    which is eq. 5.3 exactly where the map is sure (``p`` 0 or 1) and has
+    no opinion where it is not (``p = 1/2`` scores both readings alike):
+    the map's own confidence (§6.1.2, "sensors can have their own map
+    confidence") instead of one σ for the whole map.
+
+    Parameters
+    ----------
+    model : JoistModel
+        Gives ``expected(xy) = p`` from its learned map, and σ and the floor.
+    """
+
+    def __init__(self, model):
+        if getattr(model, "learned", None) is None:
+            raise ValueError("LearnedJoistLikelihood needs a JoistModel with a learned map")
+        self.model = model
+        self.world = model.world
+
+    def weight(self, reading, poses) -> np.ndarray:
+        """The mixture likelihood at each pose ``(P, 3)`` → ``(P,)``."""
+        from msslam_teach.sensing.base import check_poses
+
+        z = self.model.value(reading)
+        p = self.model.expected(check_poses(poses)[:, :2])
+        return self._mixture(z, p)
+
+    def _mixture(self, z, p):
+        cfg = self.model.config
+        g1 = np.exp(-0.5 * ((z - 1.0) / cfg.sigma) ** 2)
+        g0 = np.exp(-0.5 * (z / cfg.sigma) ** 2)
+        return cfg.floor + (1.0 - cfg.floor) * (p * g1 + (1.0 - p) * g0)
+
+    def log_weight(self, reading, poses) -> np.ndarray:
+        return np.log(self.weight(reading, poses))
+
+    def likelihood_grid(self, reading, grid, heading=None) -> np.ndarray:
+        """The mixture on a grid's cell centres (every heading alike)."""
+        from msslam_teach.sensing.base import check_grid
+
+        grid = check_grid(grid)
+        z = self.model.value(reading)
+        planar = grid.planar()
+        m = self._mixture(z, self.model.expected(planar.cell_poses(0.0)[:, :2])).reshape(planar.shape)
+        return np.broadcast_to(m, grid.shape) if grid.n_theta else m
+
+
 class IRLandmarkSensor(SlamSensor):
     """IR corners as Rao-Blackwellized landmarks (thesis §6.2.1, Alg. 2).
 
@@ -230,12 +287,26 @@ def make_ir(world, particles: int, options: dict) -> SlamSensor:
     return IRLandmarkSensor(particles, options.get("landmarks"), options.get("corner_method", "window"), options.get("corner_options"))
 
 
+JOIST_LIKELIHOODS = ("gaussian", "mixture")
+
+
 def make_joist(world, particles: int, options: dict) -> SlamSensor:
     """The joist sensor with the known model (eq. 5.3), or with ``options["joist_map"]``:
-    a learned map with ``predict(xy)`` in [-1, 1] (thesis §6.3)."""
+    a learned map with ``predict(xy)`` in [-1, 1] (thesis §6.3).
+
+    ``options["joist_likelihood"]`` scores a reading against a learned map:
+    ``gaussian`` (eq. 5.3 around the expected reading ``(v + 1) / 2``, with
+    ``options["joist"]["sigma"]``) or ``mixture``
+    (:class:`LearnedJoistLikelihood`: the map's value as the chance of a
+    joist). A known map is eq. 5.3 either way."""
     from msslam_teach.sensing.joist import JoistModel
 
     model = JoistModel.from_world(world, options.get("noise"), learned=options.get("joist_map"), **dict(options.get("joist") or {}))
+    rule = options.get("joist_likelihood", "gaussian")
+    if rule not in JOIST_LIKELIHOODS:
+        raise ValueError(f"joist_likelihood must be one of {', '.join(JOIST_LIKELIHOODS)}, got {rule!r}")
+    if rule == "mixture" and model.learned is not None:
+        return ModelSensor(LearnedJoistLikelihood(model), "joist")
     return ModelSensor(model, "joist")
 
 

@@ -37,6 +37,13 @@ from msslam_teach.world.builtin import load_map
 class ParticleLog:
     """A FastSLAM hook that stores every particle's pose and weight with a reading (§6.3).
 
+    It also keeps each stored particle's parent in the step stored before
+    (through the filter's resampling indices, :attr:`FastSLAM.last_index`),
+    so that every particle of the last step can be followed back along its
+    own path: a FastSLAM particle is a whole path, and its path is a sample
+    of the path posterior given *all* readings (the smoothed path), while
+    the particles of one step alone only know the readings up to that step.
+
     Parameters
     ----------
     sensor : str
@@ -53,6 +60,10 @@ class ParticleLog:
         The sensor's reading at each stored step.
     steps : list of int
         0-based step numbers stored (steps without a reading are skipped).
+    parents : list of (P,) int arrays
+        ``parents[k][j]``: which particle of stored step ``k - 1`` particle
+        ``j`` of stored step ``k`` descends from (``parents[0]`` is the
+        identity).
     """
 
     def __init__(self, sensor: str = "joist"):
@@ -61,11 +72,28 @@ class ParticleLog:
         self.weights: list = []
         self.readings: list = []
         self.steps: list = []
+        self.parents: list = []
+        self._link = None  # current particle -> particle of the last stored step
+        self._seen = 0  # resamplings of the filter already folded into _link
+
+    def _follow_resampling(self, slam) -> None:
+        done = len(slam.resample_steps)
+        if self._link is not None and done > self._seen:
+            if done - self._seen > 1 or slam.last_index is None:
+                raise ValueError("ParticleLog must be a hook of the filter from its first step (it missed a resampling)")
+            self._link = self._link[slam.last_index]
+        self._seen = done
 
     def __call__(self, slam, control, scan) -> None:
+        self._follow_resampling(slam)
         reading = scan.get(self.sensor)
         if reading is None:
             return
+        P = slam.particles.n
+        if self._link is not None and len(self._link) != P:
+            raise ValueError(f"the filter's particle count changed from {len(self._link)} to {P}; a ParticleLog cannot follow it")
+        self.parents.append(np.arange(P) if self._link is None else self._link.copy())
+        self._link = np.arange(P)
         self.poses.append(slam.particles.poses)
         self.weights.append(slam.particles.weights())
         self.readings.append(float(reading.data))
@@ -74,8 +102,27 @@ class ParticleLog:
     def __len__(self) -> int:
         return len(self.steps)
 
+    def ancestors(self) -> np.ndarray:
+        """``(T, P)``: the particle of each stored step that particle ``j`` of the last one descends from.
 
-def draw_training_samples(log: ParticleLog, n: int, rng: np.random.Generator):
+        Row ``T - 1`` is ``0 .. P-1``; row ``t`` is row ``t + 1`` mapped
+        through ``parents[t + 1]``. Column ``j`` is the path of the last
+        step's particle ``j``.
+        """
+        if len(self) == 0:
+            raise ValueError(f"the particle log holds no step with a '{self.sensor}' reading")
+        T, P = len(self), len(self.parents[-1])
+        out = np.empty((T, P), dtype=np.intp)
+        out[-1] = np.arange(P)
+        for t in range(T - 2, -1, -1):  # one vectorised lookup per step
+            out[t] = self.parents[t + 1][out[t + 1]]
+        return out
+
+
+DRAWS = ("steps", "paths")
+
+
+def draw_training_samples(log: ParticleLog, n: int, rng: np.random.Generator, draw: str = "steps"):
     """Draw ``n`` (pose, reading) pairs with probability proportional to particle weight.
 
     Parameters
@@ -84,6 +131,15 @@ def draw_training_samples(log: ParticleLog, n: int, rng: np.random.Generator):
     n : int
         Training-set size (thesis: 2,000).
     rng : numpy.random.Generator
+    draw : str
+        ``steps`` (the thesis' roulette over the particles of every step,
+        each step's weights normalised so every step holds the same share):
+        a sample at step ``t`` is where a particle was after the readings
+        up to ``t``. ``paths``: first a step (uniformly, the same share) and
+        a particle *of the last step* by its weight, then the pose that
+        particle's own path had at that step (:meth:`ParticleLog.ancestors`)
+        — a draw from the path posterior given the whole run, which has
+        seen the loop close when it places the early steps.
 
     Returns
     -------
@@ -96,14 +152,21 @@ def draw_training_samples(log: ParticleLog, n: int, rng: np.random.Generator):
     """
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"number of training samples must be a whole number >= 1, got {n!r}")
+    if draw not in DRAWS:
+        raise ValueError(f"draw must be one of {', '.join(DRAWS)}, got {draw!r}")
     if len(log) == 0:
         raise ValueError(f"the particle log holds no step with a '{log.sensor}' reading to learn from")
     poses = np.stack(log.poses)  # (T, P, 3)
     w = np.stack(log.weights)  # (T, P)
     T, P = w.shape
-    w = w / w.sum(axis=1, keepdims=True)
-    flat = rng.choice(T * P, size=int(n), p=(w / T).ravel())
-    t, p = np.divmod(flat, P)
+    if draw == "steps":
+        w = w / w.sum(axis=1, keepdims=True)
+        flat = rng.choice(T * P, size=int(n), p=(w / T).ravel())
+        t, p = np.divmod(flat, P)
+    else:
+        last = w[-1] / w[-1].sum()
+        t = rng.integers(0, T, size=int(n))
+        p = log.ancestors()[t, rng.choice(P, size=int(n), p=last)]
     return poses[t, p, :2].copy(), np.asarray(log.readings)[t], np.asarray(log.steps)[t]
 
 
@@ -174,7 +237,7 @@ def _slam_run(world, seed, sensors, config, noise, sensor_options=None, hooks=No
 
 def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100, samples: int = 2000, angle: float | None = None,
                               train_config=None, noise: NoiseConfig | None = None, fusion: str = "product", learned_sigma: float = 0.5,
-                              progress: bool = False) -> TrainingResult:
+                              draw: str = "steps", likelihood: str = "gaussian", progress: bool = False) -> TrainingResult:
     """The whole of thesis §6.3 for one seed: IR-only SLAM → roulette draw → 1-D bin network → rerun.
 
     Parameters
@@ -202,6 +265,15 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
         is trusted less than the exact model (σ 0.25): the thesis' "sensors
         can have their own map confidence" (§6.1.2). 0.5, the noisy joist
         sensor's σ of Ch. 4.
+    draw : str
+        How the training set is drawn (:func:`draw_training_samples`):
+        ``steps``, the thesis' roulette over every step's particles, or
+        ``paths``, along the last step's particles' own paths.
+    likelihood : str
+        How the rerun scores a joist reading against the learned map
+        (:func:`~msslam_teach.slam.sensors.make_joist`): ``gaussian`` with
+        ``learned_sigma``, or ``mixture`` (the map's value as the chance of
+        a joist, the sensor's own σ; ``learned_sigma`` unused).
     progress : bool
         tqdm bar while training.
     """
@@ -213,7 +285,7 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
     log = ParticleLog("joist")
     ir_only = _slam_run(world, seed, ("ir",), config, noise, hooks=[log])
     draw_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(3)[2])
-    xy, readings, steps = draw_training_samples(log, samples, draw_rng)
+    xy, readings, steps = draw_training_samples(log, samples, draw_rng, draw)
     xy = np.clip(xy, 0.0, np.nextafter(np.asarray(world.size), 0.0))
     data = JoistSamples(xy=xy, true_xy=np.clip(ir_only.truth[steps, :2], 0.0, np.nextafter(np.asarray(world.size), 0.0)), readings=readings, size=world.size)
     estimated = angle is None
@@ -223,7 +295,10 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
     encoding = Bin1DEncoding(world.size, angle=float(angle))
     train_config = train_config or TrainConfig(seed=int(seed))
     joist_map, train, _split = fit_joist_map(data, encoding, train_config, progress=progress)
-    with_map = _slam_run(world, seed, ("ir", "joist"), config, noise, sensor_options={"joist_map": RoomClippedMap(joist_map, world.size), "joist": {"sigma": float(learned_sigma)}})
+    rerun_options = {"joist_map": RoomClippedMap(joist_map, world.size), "joist_likelihood": likelihood}
+    if likelihood != "mixture":
+        rerun_options["joist"] = {"sigma": float(learned_sigma)}
+    with_map = _slam_run(world, seed, ("ir", "joist"), config, noise, sensor_options=rerun_options)
     from msslam_teach.learning.learned_map import grid_centres
 
     centres, shape = grid_centres(world.size)
@@ -251,9 +326,13 @@ class TrainingTask:
     particles: int = 100
     samples: int = 2000
     max_epochs: int = 1000
+    draw: str = "steps"
+    learned_sigma: float = 0.5
+    likelihood: str = "gaussian"
 
     def __call__(self, seed: int) -> dict:
         from msslam_teach.learning import TrainConfig
 
-        res = train_joist_map_from_slam(seed, self.map, self.particles, self.samples, train_config=TrainConfig(seed=int(seed), max_epochs=self.max_epochs, threads=1))
+        res = train_joist_map_from_slam(seed, self.map, self.particles, self.samples, train_config=TrainConfig(seed=int(seed), max_epochs=self.max_epochs, threads=1),
+                                        learned_sigma=self.learned_sigma, draw=self.draw, likelihood=self.likelihood)
         return dict(res.metrics)
