@@ -21,6 +21,9 @@ def test_json_reports_accuracies_epochs_and_time(capsys):
     assert set(d["accuracy"]) == {"grid", "balanced", "covered", "crossings"}
     assert d["accuracy"]["grid"] >= 0.95  # bins learn the default map within a few epochs
     assert d["accuracy"]["crossings"] is None  # random data has no path
+    # the balanced accuracy decides; the constant no-joist map is reported beside it (11 of 100 rows are joist)
+    assert d["decision_metric"] == "balanced"
+    assert d["baseline"] == {"grid": 0.89, "balanced": 0.5}
     assert 1 <= d["epochs"] <= 25 and 0 <= d["best_epoch"] <= d["epochs"]
     assert d["train_seconds"] > 0
 
@@ -43,6 +46,16 @@ def test_seeds_sweep_reports_mean_and_range(capsys):
     g = d["stats"]["grid"]
     assert g["min"] <= g["mean"] <= g["max"]
     assert g["mean"] == sum(r["accuracy"]["grid"] for r in d["rows"]) / 2
+    b = d["stats"]["balanced"]
+    assert b["mean"] == sum(r["accuracy"]["balanced"] for r in d["rows"]) / 2
+    assert d["decision_metric"] == "balanced" and d["baseline"]["grid"] == 0.89
+
+
+def test_table_names_the_decision_metric_and_the_constant_map(capsys):
+    rc, out, _ = _run(capsys, "--figure", "4.5", "--samples", "300", "--max-epochs", "2")
+    assert rc == 0
+    assert "balanced (decision metric)" in out and "grid (plain agreement)" in out
+    assert "constant no-joist map: grid 0.8900" in out
 
 
 def test_bad_inputs_are_one_line_errors(capsys):

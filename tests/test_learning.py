@@ -24,7 +24,7 @@ from msslam_teach.learning import (
     uniform_samples,
 )
 from msslam_teach.learning.data import path_waypoints, points_along
-from msslam_teach.learning.experiments import EXPERIMENTS, get_experiment, joist_crossings, near_mask, sign_accuracy, balanced_accuracy
+from msslam_teach.learning.experiments import EXPERIMENTS, balanced_accuracy, constant_map_accuracy, get_experiment, joist_crossings, near_mask, sign_accuracy
 from msslam_teach.world.builtin import builtin_map
 
 SIZE = (100.0, 100.0)
@@ -348,3 +348,17 @@ def test_accuracy_and_masks():
     # the bottom leg follows the joist at y = 10 and is not a crossing; the vertical legs cross
     assert not ((pts[:, 1] > 9) & (pts[:, 1] < 11) & (pts[:, 0] > 20) & (pts[:, 0] < 80)).any()
     assert ((np.abs(pts[:, 0] - 10) < 1e-6) & (pts[:, 1] > 27) & (pts[:, 1] < 29)).any()
+
+
+def test_a_constant_map_scores_its_majority_share_plain_and_half_balanced():
+    world = builtin_map("default")
+    ys, xs = np.mgrid[0:100, 0:100] + 0.5
+    truth = world.joists.is_joist(xs, ys)
+    # Alg. 3: 2 in of joist in every 18-in period; on the 100-in grid rows 9-10, 27-28, ..., 81-82 and 99
+    assert truth.mean() == pytest.approx(0.11)
+    nothing = -np.ones(truth.shape)
+    assert constant_map_accuracy(truth) == pytest.approx(0.89)
+    assert sign_accuracy(nothing, truth) == pytest.approx(constant_map_accuracy(truth))
+    assert balanced_accuracy(nothing, truth) == 0.5 and balanced_accuracy(-nothing, truth) == 0.5
+    assert constant_map_accuracy(~truth) == pytest.approx(0.89)
+    assert constant_map_accuracy(np.zeros((3, 3), bool)) == 1.0

@@ -48,6 +48,17 @@ _FIELDS = {
 }
 
 
+_DECIDES = "balanced grid accuracy (mean of the joist-cell and no-joist-cell accuracies); plain grid agreement also rewards a constant no-joist map"
+
+
+def _label(key: str) -> str:
+    return {"grid": "grid (plain agreement)", "balanced": "balanced (decision metric)"}.get(key, key)
+
+
+def _baseline_lines(base: dict) -> dict:
+    return {"constant no-joist map: grid": f"{base['grid']:.4f}", "constant no-joist map: balanced": f"{base['balanced']:.4f}"}
+
+
 def run(args) -> int:
     from msslam_teach.learning.experiments import JoistExperiment, get_experiment, run_experiment, sweep
 
@@ -65,15 +76,20 @@ def run(args) -> int:
         if args.seeds < 1:
             raise ValueError(f"--seeds must be >= 1, got {args.seeds}")
         result = sweep(exp, seeds=range(seed, seed + args.seeds), progress=args.progress)
-        out = {"config": config, "seeds": result["seeds"], "stats": result["stats"], "rows": result["rows"]}
+        out = {"config": config, "seeds": result["seeds"], "decision_metric": result["decision_metric"], "stats": result["stats"], "baseline": result["baseline"], "rows": result["rows"]}
         if not args.json:
-            out = {"config": config, **{k: f"{v['mean']:.4f} [{v['min']:.4f}, {v['max']:.4f}]" for k, v in result["stats"].items()}}
+            out = {"config": config, "decides": _DECIDES, **{_label(k): f"{v['mean']:.4f} [{v['min']:.4f}, {v['max']:.4f}]" for k, v in result["stats"].items()}, **_baseline_lines(result["baseline"])}
         emit(out, args.json, title=f"joist network, {exp.encoding} encoding, {args.seeds} seeds")
         return 0
     run_ = run_experiment(exp, seed=seed, progress=args.progress)
     summary = run_.summary()
-    out = {"config": config, "accuracy": summary["accuracy"], "epochs": summary["epochs"], "best_epoch": summary["best_epoch"], "stopped_early": summary["stopped_early"], "train_seconds": summary["train_seconds"], "final_errors": summary["final_errors"], "angle": summary["angle"]}
+    out = {"config": config, "decision_metric": summary["decision_metric"], "accuracy": summary["accuracy"], "baseline": summary["baseline"], "epochs": summary["epochs"], "best_epoch": summary["best_epoch"], "stopped_early": summary["stopped_early"], "train_seconds": summary["train_seconds"], "final_errors": summary["final_errors"], "angle": summary["angle"]}
     if summary["angle_info"]:
         out["angle_info"] = summary["angle_info"]
+    if not args.json:
+        acc = out.pop("accuracy")
+        base = out.pop("baseline")
+        out.pop("decision_metric")
+        out = {"config": out.pop("config"), "decides": _DECIDES, **{_label(k): v for k, v in acc.items()}, **_baseline_lines(base), **out}
     emit(out, args.json, title=f"joist network, {exp.encoding} encoding, map {exp.map}, {exp.data} data, seed {seed}")
     return 0

@@ -4,13 +4,21 @@ Each :class:`JoistExperiment` says which encoding learns which map from
 which data; :func:`run_experiment` draws the data, trains the network and
 scores the learned map against the true one (Alg. 3) by sign agreement:
 
-* ``grid`` — over every 1-in cell of the room;
-* ``balanced`` — the mean of the joist-cell and no-joist-cell accuracies
-  (a map of "no joist anywhere" scores 89% ``grid`` on the default map, where
-  only 11% of the floor is joist, but 50% ``balanced``);
+* ``grid`` — plain sign agreement over every 1-in cell of the room;
+* ``balanced`` — the mean of the accuracy on joist cells and on no-joist
+  cells, over every cell: the **decision metric** (:data:`DECISION_METRIC`);
 * ``covered`` — over the cells within ``cover_radius`` of a sample;
 * ``crossings`` — for path data, over the cells within ``crossing_radius``
   of where the path runs over a joist.
+
+Why ``balanced`` decides: joists are a small part of the floor (2 in of every
+18-in period on the default map, Alg. 3), so a constant "no joist anywhere"
+map already agrees with the truth on most cells.
+:func:`constant_map_accuracy` computes that score; on such a map plain
+agreement cannot tell a network that learned nothing from one that learned a
+little, while any constant map has a balanced accuracy of exactly 50%.
+:attr:`JoistRun.baseline` and every summary report both figures of the best
+constant map beside the network's.
 
 Every figure has a default seed; :func:`sweep` runs a list of seeds and
 reports mean, minimum and maximum.
@@ -30,6 +38,8 @@ from msslam_teach.learning.network import OPTIMIZERS, TrainConfig, TrainResult
 from msslam_teach.world.builtin import BUILTIN_MAPS, load_map
 
 ACCURACIES = ("grid", "balanced", "covered", "crossings")
+#: The accuracy the Must-show decisions use: plain agreement rewards a constant map (see the module docstring).
+DECISION_METRIC = "balanced"
 
 
 @dataclass(frozen=True)
@@ -178,7 +188,7 @@ class JoistRun:
         ``covered`` and, for path data, ``crossings``.
     accuracy : dict
         ``grid``, ``balanced``, ``covered`` and ``crossings`` (None without
-        path data) as fractions.
+        path data) as fractions; ``balanced`` is the decision metric.
     angle : float or None
         The joist angle used by ``bin1d`` (rad); ``angle_info`` describes
         its estimate.
@@ -201,12 +211,19 @@ class JoistRun:
     def curve(self) -> np.ndarray:
         return self.train.curve
 
+    @property
+    def baseline(self) -> dict:
+        """``grid`` and ``balanced`` accuracy of the best constant map (no learning at all) on this room."""
+        return {"grid": constant_map_accuracy(self.truth), "balanced": 0.5}
+
     def summary(self) -> dict:
-        """JSON-ready figures: accuracies, epochs, time, angle."""
+        """JSON-ready figures: accuracies (``balanced`` decides), the constant-map baseline, epochs, time, angle."""
         return {
             "figure": self.experiment.figure,
             "seed": self.seed,
             "accuracy": dict(self.accuracy),
+            "decision_metric": DECISION_METRIC,
+            "baseline": self.baseline,
             "epochs": self.train.epochs,
             "best_epoch": self.train.best_epoch,
             "stopped_early": self.train.stopped_early,
@@ -235,6 +252,16 @@ def balanced_accuracy(predicted, truth) -> float:
     truth = np.asarray(truth, dtype=bool)
     parts = [np.mean(pred[truth]) if truth.any() else np.nan, np.mean(~pred[~truth]) if (~truth).any() else np.nan]
     return float(np.nanmean(parts))
+
+
+def constant_map_accuracy(truth) -> float:
+    """Plain grid accuracy of the best constant map: the larger of the joist and no-joist fractions of ``truth``.
+
+    A map that says "no joist" everywhere scores the no-joist fraction; its
+    balanced accuracy is 0.5 whatever the room.
+    """
+    frac = float(np.mean(np.asarray(truth, dtype=bool)))
+    return max(frac, 1.0 - frac)
 
 
 def near_mask(points, size, radius: float, cell: float = 1.0) -> np.ndarray:
@@ -326,8 +353,10 @@ def sweep(spec, seeds=range(5), progress: bool = False, **overrides) -> dict:
     Returns
     -------
     dict with ``experiment`` (its fields), ``seeds``, ``rows`` (one
-    :meth:`JoistRun.summary` per seed) and ``stats``: for every accuracy and
-    for ``epochs`` and ``train_seconds``, ``{"mean", "min", "max"}``.
+    :meth:`JoistRun.summary` per seed), ``stats``: for every accuracy and
+    for ``epochs`` and ``train_seconds``, ``{"mean", "min", "max"}``,
+    ``decision_metric`` (``"balanced"``) and ``baseline`` (the constant map's
+    ``grid`` and ``balanced`` accuracy).
     """
     from tqdm import tqdm
 
@@ -344,4 +373,5 @@ def sweep(spec, seeds=range(5), progress: bool = False, **overrides) -> dict:
     for key in ("epochs", "train_seconds"):
         vals = [r[key] for r in rows]
         stats[key] = {"mean": float(np.mean(vals)), "min": float(np.min(vals)), "max": float(np.max(vals))}
-    return {"experiment": exp.to_dict(), "seeds": seeds, "rows": rows, "stats": stats}
+    baseline = {k: float(np.mean([r["baseline"][k] for r in rows])) for k in ("grid", "balanced")}
+    return {"experiment": exp.to_dict(), "seeds": seeds, "rows": rows, "stats": stats, "decision_metric": DECISION_METRIC, "baseline": baseline}

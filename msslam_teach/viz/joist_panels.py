@@ -95,7 +95,7 @@ def plot_run(run: JoistRun, axes=None, mask: str | None = None):
         fig = axes[0].figure
     plot_joist_samples(run.samples, axes[0])
     acc = run.accuracy
-    text = f"grid {acc['grid']:.1%}, balanced {acc['balanced']:.1%}"
+    text = f"balanced {acc['balanced']:.1%}, grid {acc['grid']:.1%}"
     if acc.get("crossings") is not None:
         text += f"\ncrossings {acc['crossings']:.1%}"
     plot_joist_map(run.predicted, run.samples.size, axes[1], title=f"{run.experiment.encoding}: {text}")
