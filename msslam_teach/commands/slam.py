@@ -21,7 +21,7 @@ def add_arguments(p):
     add_seed(p)
     p.add_argument("--particles", type=int, default=100, help="number of particles (default 100, the thesis')")
     p.add_argument("--fusion", default=None, help="fusion rule: product (default), sum (the thesis'), mean, median")
-    p.add_argument("--estimate", default="kmeans", help="estimate: kmeans (thesis), kmeans_merged, best, mean, weighted_mean")
+    p.add_argument("--estimate", default="weighted_mean", help="estimate: weighted_mean (default), kmeans (the thesis'), kmeans_merged, best, mean")
     p.add_argument("--association", default="thresholds", help="IR data association: thresholds (thesis), mahalanobis")
     p.add_argument("--resampling", default=None, help="when to resample: every (thesis, default), ess, ess:FRACTION, interval:STEPS[:MEMORY] (weight filter, eq. 5.4 / IIR)")
     p.add_argument("--fail", action="append", metavar="SENSOR@STEP", help="make a sensor fail from a step (ir@40) or for a window (ir@40-60)")
@@ -29,7 +29,7 @@ def add_arguments(p):
     add_json(p)
 
 
-def slam_run(map="default", sensors="ir,joist,light", seed=0, particles=100, fusion=None, estimate="kmeans", association="thresholds",
+def slam_run(map="default", sensors="ir,joist,light", seed=0, particles=100, fusion=None, estimate="weighted_mean", association="thresholds",
              failures=None, kidnap_step=None, resampling=None):
     """Run FastSLAM once with command-line settings; returns ``(SlamRun, config dict)``."""
     from msslam_teach.commands.localize import kidnap_for

@@ -21,7 +21,7 @@ def add_arguments(p):
     p.add_argument("--seeds", type=int, default=20, help="number of seeds, 0..N-1 (default 20)")
     p.add_argument("--particles", type=int, default=100, help="number of particles (default 100)")
     p.add_argument("--fusion", default=None, help="fusion rule: product (default), sum (the thesis'), mean, median")
-    p.add_argument("--estimate", default="kmeans", help="estimate: kmeans (thesis), kmeans_merged, best, mean, weighted_mean")
+    p.add_argument("--estimate", default="weighted_mean", help="estimate: weighted_mean (default), kmeans (the thesis'), kmeans_merged, best, mean")
     p.add_argument("--map", default="default", help="default, tight, rotated, or a JSON map file")
     p.add_argument("--resampling", default=None, help="when to resample: every (thesis, default), ess, ess:FRACTION, interval:STEPS[:MEMORY] (weight filter, eq. 5.4 / IIR)")
     p.add_argument("--workers", type=int, default=None, help="worker processes (default: one per core)")

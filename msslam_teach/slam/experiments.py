@@ -13,8 +13,8 @@ The thesis reports one run per row; its numbers are stored in
 sensor's noise from its own stream, so "distance" and "distance + joist"
 on seed 7 see the same IR noise and the same odometry.
 
-Defaults: 100 particles, the §3.3 noise, k-means estimate, resampling
-every step; fusion by the product rule (proper Bayes, see
+Defaults: 100 particles, the §3.3 noise, the weighted-mean estimate
+(``estimate="kmeans"`` for the thesis' k-means rule), resampling every step; fusion by the product rule (proper Bayes, see
 :mod:`msslam_teach.slam.fusion`); pass ``fusion="sum"`` for the thesis'
 sum.
 """
@@ -28,6 +28,7 @@ import numpy as np
 from msslam_teach.experiments.simulate import simulate_run
 from msslam_teach.experiments.sweep import paired_difference, summarize, sweep
 from msslam_teach.sim.config import NoiseConfig
+from msslam_teach.slam.fastslam import DEFAULT_ESTIMATE
 from msslam_teach.slam.robustness import KidnapConfig, KidnapMonitor, failure_metrics, kidnap_outcome
 
 DEFAULT_FUSION = "product"
@@ -346,7 +347,7 @@ def table(name: str, seeds=20, particles: int = 100, fusion: str = DEFAULT_FUSIO
             comparisons.append(d)
     return {
         "config": {"table": name, "seeds": seed_list, "particles": int(particles), "fusion": fusion, "map": map if isinstance(map, str) else getattr(map, "name", "custom"),
-                   "estimate": options.get("estimate", "kmeans"), "failure_step": FAIL_STEP if name == "C.2" else None},
+                   "estimate": options.get("estimate", DEFAULT_ESTIMATE), "failure_step": FAIL_STEP if name == "C.2" else None},
         "rows": out_rows,
         "comparisons": comparisons,
     }

@@ -17,8 +17,9 @@ The filter is the conventional FastSLAM loop with the sensor side opened up
    the IIR low-pass with ``memory < 1``) and the particles are **resampled**
    every step, every k steps, or when the effective sample size drops;
    every sensor copies its per-particle state by the same index;
-6. the **estimate** is the centroid of the heaviest of 3 k-means clusters
-   (or the best particle, the mean, the weighted mean).
+6. the **estimate** is the weighted mean of the particles, or the thesis'
+   centroid of the heaviest of 3 k-means clusters (or the best particle,
+   the mean).
 
 Switching sensors is the sensor list alone (thesis §6.3: "only 1 line of
 code"): the filter uses whatever readings arrive among the sensors it was
@@ -41,6 +42,17 @@ from msslam_teach.slam.landmarks import LandmarkConfig
 from msslam_teach.slam.sensors import SENSOR_ALGORITHMS, SlamSensor, require_beacon
 
 THESIS_SENSOR_WEIGHTS = {"ir": 1.0, "joist": 1.0, "light": 1.0, "compass": 1.0}
+
+DEFAULT_ESTIMATE = "weighted_mean"
+"""The filter's default estimate. The thesis reports the centroid of the
+heaviest of 3 k-means clusters; on a cloud with one mode that centroid is
+the middle of one third of the cloud, so it carries part of the cloud's
+spread into the estimate. Over 20 seeds at the thesis' settings the
+weighted mean has the lower mean MSE on every row of Table 6.1 and both
+after-failure rows of Table C.2 (geometric mean of the eight rows 14.8
+in² against 19.4 for k-means, 15.2 for ``kmeans_merged``), and every
+Table 6.1 comparison keeps its sign; the kidnapped robot is still
+recovered on 20 of 20 seeds. ``estimate="kmeans"`` is the thesis' rule."""
 
 
 @dataclass(frozen=True)
@@ -67,8 +79,11 @@ class FastSLAMConfig:
     resampler : str
         ``systematic``, ``stratified``, ``residual`` or ``multinomial``.
     estimate : str
-        ``kmeans`` (thesis: 3 clusters, heaviest wins), ``kmeans_merged``,
-        ``best``, ``mean``, ``weighted_mean``.
+        ``weighted_mean`` (default), ``kmeans`` (the thesis: centroid of the
+        heaviest of 3 clusters), ``kmeans_merged``, ``best``, ``mean``. The
+        default was chosen by one criterion over every row of Tables 6.1
+        and C.2 (the geometric mean of the rows' 20-seed mean MSEs; see
+        :data:`DEFAULT_ESTIMATE`).
     motion : MotionNoise
         Noise the prediction assumes (§3.3.1: 1 in per 5 in, 0.005 rad).
     landmarks : LandmarkConfig
@@ -91,7 +106,7 @@ class FastSLAMConfig:
     normalize: str = "max"
     resampling: ResamplingPolicy = field(default_factory=ResamplingPolicy)
     resampler: str = "systematic"
-    estimate: str = "kmeans"
+    estimate: str = DEFAULT_ESTIMATE
     motion: MotionNoise = field(default_factory=MotionNoise)
     landmarks: LandmarkConfig = field(default_factory=LandmarkConfig)
     corner_method: str = "split_merge"
