@@ -57,7 +57,7 @@ def weighted_mean_pose(particles: ParticleSet, weights=None) -> np.ndarray:
     return np.array([weighted_sum(w, particles.x), weighted_sum(w, particles.y), circular_mean(particles.theta, w)])
 
 
-def kmeans_clusters(particles: ParticleSet, k: int = 3, rng=None, iterations: int = 10, max_points: int = 4000):
+def kmeans_clusters(particles: ParticleSet, k: int = 3, rng=None, iterations: int = 10, max_points: int = 4000, weights=None):
     """Cluster the particle positions with SciPy's k-means (``kmeans2``, k-means++ start).
 
     Clouds larger than ``max_points`` are clustered on a weight-proportional
@@ -77,6 +77,8 @@ def kmeans_clusters(particles: ParticleSet, k: int = 3, rng=None, iterations: in
         k-means iterations.
     max_points : int
         Largest cloud clustered directly.
+    weights : (P,) array, optional
+        ``particles.weights()`` if the caller has it already (not checked).
 
     Returns
     -------
@@ -94,7 +96,7 @@ def kmeans_clusters(particles: ParticleSet, k: int = 3, rng=None, iterations: in
         rng = np.random.default_rng(rng)
     xy = particles.xy
     k = min(int(k), particles.n)
-    w = particles.weights()
+    w = particles.weights() if weights is None else weights
     if k == 1 or np.ptp(xy, axis=0).max() == 0.0:
         labels = np.zeros(particles.n, dtype=np.intp)
     else:
@@ -123,7 +125,7 @@ def kmeans_clusters(particles: ParticleSet, k: int = 3, rng=None, iterations: in
     return labels, total
 
 
-def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: float = 0.0) -> np.ndarray:
+def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: float = 0.0, weights=None) -> np.ndarray:
     """Centroid of the heaviest of ``k`` k-means clusters (thesis §6.1.2, App. C.2).
 
     The thesis' choice: cluster the positions into 3 groups, drop empty ones,
@@ -147,14 +149,16 @@ def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: fl
         pieces removes that bias while two distant hypotheses stay apart.
         With merging on, particles of weight below ``1e-3 / P`` are left
         out (together they carry less than 0.1 % of the weight).
+    weights : (P,) array, optional
+        ``particles.weights()`` if the caller has it already (not checked).
     """
     if not np.isfinite(merge_distance) or merge_distance < 0:
         raise ValueError(f"merge_distance must be a finite number of inches >= 0, got {merge_distance!r}")
+    w = particles.weights() if weights is None else weights
     if merge_distance > 0:
         # particles that together carry a negligible share of the weight (each
         # below 1e-3 / P) are left out: stray particles far from the cloud
         # would otherwise force a k-means call without moving the answer
-        w = particles.weights()
         keep = w >= min(NEGLIGIBLE / particles.n, w.max())
         if not keep.all():
             particles = ParticleSet._trusted(particles.x[keep], particles.y[keep], particles.theta[keep], particles.log_w[keep])
@@ -170,7 +174,7 @@ def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: fl
             r2 = r2[w > 0]
         if 2 * np.sqrt(r2.max()) <= merge_distance:
             return mean
-    labels, total = kmeans_clusters(particles, k, rng)
+    labels, total = kmeans_clusters(particles, k, rng, weights=w)
     best = int(np.argmax(total))
     members = labels == best
     if merge_distance > 0 and total.size > 1:
@@ -180,7 +184,7 @@ def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: fl
         cy = np.bincount(labels, weights=xy[:, 1], minlength=total.size) / counts
         near = np.hypot(cx - cx[best], cy - cy[best]) <= merge_distance
         members = near[labels]
-    w = particles.weights()[members]
+    w = w[members]
     if not w.sum() > 0:
         w = np.ones(int(members.sum()))
     w = w / w.sum()
@@ -209,14 +213,20 @@ ESTIMATORS = {
 """Estimate extractors by name."""
 
 
-def extract_estimate(particles: ParticleSet, method: str = "kmeans", rng=None) -> np.ndarray:
-    """The pose estimate by ``method`` (``best``, ``mean``, ``weighted_mean``, ``kmeans``, ``kmeans_merged``)."""
+def extract_estimate(particles: ParticleSet, method: str = "kmeans", rng=None, weights=None) -> np.ndarray:
+    """The pose estimate by ``method`` (``best``, ``mean``, ``weighted_mean``, ``kmeans``, ``kmeans_merged``).
+
+    ``weights`` may pass in ``particles.weights()`` when the caller has it
+    already (it is not checked).
+    """
     if method not in ESTIMATORS:
         raise ValueError(f"unknown estimate method {method!r}; expected one of {', '.join(ESTIMATORS)}")
     if method == "kmeans":
-        return kmeans_pose(particles, rng=rng)
+        return kmeans_pose(particles, rng=rng, weights=weights)
     if method == "kmeans_merged":
-        return kmeans_pose(particles, rng=rng, merge_distance=MERGE_DISTANCE)
+        return kmeans_pose(particles, rng=rng, merge_distance=MERGE_DISTANCE, weights=weights)
+    if method == "weighted_mean":
+        return weighted_mean_pose(particles, weights)
     return ESTIMATORS[method](particles)
 
 

@@ -26,6 +26,7 @@ Book chapter *Particle filters*.
 
 from __future__ import annotations
 
+import math
 import warnings
 from dataclasses import dataclass, field, replace
 
@@ -310,19 +311,31 @@ class ParticleFilter:
         return np.column_stack([xy, wrap_angle(th)])
 
     # -- weighting ----------------------------------------------------------
-    def _sensor_likelihoods(self, scan, poses, position_only: bool = False) -> dict:
-        """``{sensor: (P,) likelihoods}`` for every modelled sensor with a reading (NaN kept)."""
+    def _sensor_likelihoods(self, scan, poses, position_only: bool = False, complete: set | None = None) -> dict:
+        """``{sensor: (P,) likelihoods}`` for every modelled sensor with a reading (NaN kept).
+
+        ``complete``, if given, receives the names of the sensors that have
+        an opinion at every pose (no NaN), so that the step need not look
+        for NaN again.
+        """
         out = {}
+        n = len(poses)
         for name, model in self.models.items():
             if position_only and name == "compass":
                 continue
             reading = scan.get(name)
             if reading is None:
                 continue
-            w = np.asarray(model.weight(reading, poses), dtype=float)
-            if w.shape != (len(poses),):
-                raise ValueError(f"sensor model {name!r} returned shape {w.shape} for {len(poses)} poses")
-            if np.isnan(w).all():
+            w = model.weight(reading, poses)
+            if type(w) is not np.ndarray or w.dtype != np.float64:
+                w = np.asarray(w, dtype=float)
+            if w.shape != (n,):
+                raise ValueError(f"sensor model {name!r} returned shape {w.shape} for {n} poses")
+            low = w.min()
+            if low == low:  # no NaN (a NaN makes the minimum NaN)
+                if complete is not None:
+                    complete.add(name)
+            elif np.isnan(w).all():
                 continue
             out[name] = w
         return out
@@ -342,27 +355,41 @@ class ParticleFilter:
                 fused = fuse(per, rule, self.config.sensor_weights)
         return np.where(spoke, fused, np.nan)
 
-    def _log_likelihood(self, per: dict) -> np.ndarray:
+    def _log_likelihood(self, per: dict, complete: set | None = None) -> np.ndarray:
+        """Fused log-likelihood per particle, NaN where no sensor has an opinion.
+
+        ``complete``: the sensors known to have no NaN (see
+        :meth:`_sensor_likelihoods`); None means look.
+        """
         n = self.particles.n
         if not per:
             return np.full(n, np.nan)
         if self.config.fusion == "product":
             # Σ_s c_s log ℓ_s over the sensors with an opinion (fuse_log's rule,
             # written out: this is the hot path)
-            ll = np.zeros(n)
-            spoke = np.zeros(n, dtype=bool)
+            ll = None  # the first term is taken as it is (0 + x is x)
+            spoke = None
             everyone = False  # some sensor spoke at every particle
             table = self.config.sensor_weights
             with np.errstate(divide="ignore"):
                 for name, w in per.items():  # a handful of sensors
                     c = table.get(name, 1.0)
-                    ok = ~np.isnan(w)
-                    if ok.all():  # the usual case: no masking needed
-                        everyone = True
-                        ll += np.log(w) if c == 1.0 else c * np.log(w)
+                    if complete is not None and name in complete:
+                        ok = None
                     else:
-                        spoke |= ok
-                        ll += np.where(ok, c * np.log(np.where(ok, w, 1.0)), 0.0)
+                        ok = ~np.isnan(w)
+                        if ok.all():
+                            ok = None
+                    if ok is None:  # the usual case: no masking needed
+                        everyone = True
+                        term = np.log(w) if c == 1.0 else c * np.log(w)
+                    else:
+                        spoke = ok if spoke is None else spoke | ok
+                        term = np.where(ok, c * np.log(np.where(ok, w, 1.0)), 0.0)
+                    if ll is None:
+                        ll = term + 0.0  # a fresh array; + 0.0 turns -0.0 into 0.0 as np.zeros(n) + term did
+                    else:
+                        ll += term
             return ll if everyone or spoke.all() else np.where(spoke, ll, np.nan)
         fused = self._fuse_values(per, n, self.config.fusion)
         with np.errstate(divide="ignore"):
@@ -382,24 +409,40 @@ class ParticleFilter:
             predict_known_heading(p, control, self._heading, cfg.motion, self.rng)
         # 2. per-particle sensor likelihoods
         poses = p.poses
-        per = self._sensor_likelihoods(scan, poses)
-        prior = p.weights()
+        complete: set = set()  # sensors with an opinion at every particle
+        per = self._sensor_likelihoods(scan, poses, complete=complete)
         # 5a. kidnap detection on what the cloud expected
         ratio = float("nan")
         kidnapped = False
         if self.detector is not None:
-            scores = {name: cloud_likelihood(prior, w) for name, w in per.items()}
+            prior = p.weights()
+            total = prior.sum()
+            scores = {name: (weighted_sum(prior, w) / total if total > 0 else float("nan")) if name in complete else cloud_likelihood(prior, w)
+                      for name, w in per.items()}  # the first form is cloud_likelihood without its NaN check
             kidnapped = self.detector.update(scores)
             ratio = self.detector.ratio
         # 3-4. fuse and filter the weights (eq. 5.4); all abstain -> unchanged
-        ll = self._log_likelihood(per)
-        p.log_w = filter_weights(p.log_w, ll, resampled=False, memory=cfg.resampling.memory)
-        if not np.isfinite(p.log_w).any():
+        ll = self._log_likelihood(per, complete)
+        fast = bool(per) and len(complete) == len(per) and cfg.resampling.memory == 1.0
+        if fast:
+            # filter_weights written out for its usual case: memory 1, no NaN
+            log_w = p.log_w + ll
+            top = log_w.max()
+            fast = top == top  # a NaN after all: take the general path
+            if fast:
+                if math.isfinite(top):
+                    log_w -= top
+                p.log_w = log_w
+        if not fast:
+            p.log_w = log_w = filter_weights(p.log_w, ll, resampled=False, memory=cfg.resampling.memory)
+            top = log_w.max()
+        if not (math.isfinite(top) or np.isfinite(log_w).any()):
             p.log_w = np.zeros(p.n)  # every particle impossible: start the weights afresh
         weights = p.weights()
-        ess = effective_sample_size(weights)
+        total = weights.sum()
+        ess = float(total * total / weighted_sum(weights, weights))  # effective_sample_size, the weights known valid
         # the estimate comes from the weighted cloud, before resampling adds its noise
-        self._estimate = None if kidnapped else extract_estimate(p, cfg.estimate, rng=self.rng)
+        self._estimate = None if kidnapped else extract_estimate(p, cfg.estimate, rng=self.rng, weights=weights)
         if kidnapped:
             self._recover(scan, t)
             resampled = True
