@@ -49,3 +49,22 @@ def test_ir_weight_pose_major_equals_pose_minor(pose):
     few = np.concatenate([model.weight(reading, poses[i : i + 100]) for i in range(0, n, 100)])
     assert np.array_equal(many, few)
     assert many[:50].max() > 0.5 > model.config.floor + 1e-9 > many.min() - 1e-9  # the weights vary
+
+
+def test_split_and_merge_short_pieces_on_floats_equal_numpy(monkeypatch):
+    """Short pieces measured on Python floats give the corners NumPy gives, on scans of every map."""
+    from msslam_teach.sensing import corners as C
+
+    rng = np.random.default_rng(7)
+    scans = []
+    for name in ("default", "tight", "rotated"):
+        world = builtin_map(name)
+        while len(scans) < 40 * ("default", "tight", "rotated").index(name) + 40:
+            pose = np.array([rng.uniform(3, world.width - 3), rng.uniform(3, world.height - 3), rng.uniform(-np.pi, np.pi)])
+            if world.clearance(pose[None, :2])[0] >= 2:
+                scans.append(ir_scan(pose, world, NoiseConfig().with_(ir_sigma=float(rng.choice([0.0, 0.5, 2.0]))), rng))
+    fast = [C.extract_corners(s, method="split_merge") for s in scans]
+    monkeypatch.setattr(C, "_SHORT", -1)  # every piece through NumPy
+    plain = [C.extract_corners(s, method="split_merge") for s in scans]
+    assert all(np.array_equal(a, b) for a, b in zip(fast, plain))
+    assert sum(len(a) for a in fast) >= 40  # the scans do show corners

@@ -69,19 +69,21 @@ def scan_points(scan: RangeScan):
 def _scan_xy(scan: RangeScan):
     """:func:`scan_points` as separate ``x``, ``y`` arrays (no stacking)."""
     ok = np.isfinite(scan.ranges)
-    a = scan.angles[ok]
-    r = scan.ranges[ok]
+    every = ok.all()
+    a = scan.angles if every else scan.angles[ok]
+    r = scan.ranges if every else scan.ranges[ok]
     x, y = r * np.cos(a), r * np.sin(a)
     if len(x) == 0:
         return x, y, np.zeros(0, dtype=int)
-    beam = np.flatnonzero(ok)
-    gap = (beam[1:] - beam[:-1]) > 1
     step = np.hypot(x[1:] - x[:-1], y[1:] - y[:-1])
     spacing = np.abs(a[1:] - a[:-1])
     # a jump: far more than the beam spacing and the range noise explain
     jump = step > np.maximum(4.0, 4.0 * np.minimum(r[:-1], r[1:]) * spacing)
+    if not every:  # a run also ends where out-of-range beams were left out
+        beam = np.flatnonzero(ok)
+        jump |= (beam[1:] - beam[:-1]) > 1
     run = np.zeros(len(x), dtype=np.intp)
-    np.cumsum(gap | jump, out=run[1:])
+    np.cumsum(jump, out=run[1:])
     return x, y, run
 
 
@@ -186,6 +188,10 @@ def _split(x, y, xl, yl, a, b, split_distance, min_points):
     """Recursive split of the run ``[a, b]`` (inclusive indices into ``x``, ``y``).
 
     ``xl``, ``yl`` are the same coordinates as Python lists (cheap scalars).
+    A long piece's distances from its chord are measured with NumPy; a short
+    one's (up to :data:`_SHORT` candidate samples) on the Python floats,
+    where the same IEEE operations give the same numbers without the
+    per-call cost of NumPy.
 
     Returns the pieces as sorted ``(first, last)`` index pairs; neighbouring
     pieces share their end sample.
@@ -200,20 +206,34 @@ def _split(x, y, xl, yl, a, b, split_distance, min_points):
         xa, ya = xl[a], yl[a]
         chx, chy = xl[b] - xa, yl[b] - ya
         length = math.hypot(chx, chy)
-        # distances of the candidate samples only, from the chord a-b
-        rx, ry = x[a + edge : b - edge + 1] - xa, y[a + edge : b - edge + 1] - ya
-        if length < 1e-9:
-            d = np.hypot(rx, ry)
+        lo, hi = a + edge, b - edge + 1
+        if length >= 1e-9 and hi - lo <= _SHORT:
+            # distances of the candidate samples from the chord a-b, first largest
+            best, k = -1.0, 0
+            for i in range(lo, hi):
+                di = abs((xl[i] - xa) * chy - (yl[i] - ya) * chx) / length
+                if di > best:
+                    best, k = di, i - lo
         else:
-            d = np.abs(rx * chy - ry * chx) / length
-        k = int(d.argmax())
-        if d[k] > split_distance:
-            k += a + edge
+            # distances of the candidate samples only, from the chord a-b
+            rx, ry = x[lo:hi] - xa, y[lo:hi] - ya
+            if length < 1e-9:
+                d = np.hypot(rx, ry)
+            else:
+                d = np.abs(rx * chy - ry * chx) / length
+            k = int(d.argmax())
+            best = d[k]
+        if best > split_distance:
+            k += lo
             stack.append((k, b))
             stack.append((a, k))
         else:
             done.append((a, b))
     return sorted(done)
+
+
+_SHORT = 64
+"""Pieces with at most this many candidate split samples are measured on Python floats."""
 
 
 _MERGE_COS = float(np.cos(np.deg2rad(10.0)))
