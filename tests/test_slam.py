@@ -265,3 +265,22 @@ def test_learned_joist_mixture_likelihood_is_eq_5_3_where_the_map_is_sure():
     assert isinstance(make_joist(world, 5, {"joist_likelihood": "mixture"}).model, JoistModel)
     with pytest.raises(ValueError, match="joist_likelihood must be"):
         make_joist(world, 5, {"joist_likelihood": "bernoulli"})
+
+
+def test_on_a_one_mode_cloud_the_default_estimate_is_its_centre_and_k_means_is_not():
+    """Why the filter's default estimate is the weighted mean (DEFAULT_ESTIMATE)."""
+    from msslam_teach.localization.estimates import extract_estimate
+    from msslam_teach.localization.particles import ParticleSet
+    from msslam_teach.slam.fastslam import DEFAULT_ESTIMATE
+
+    assert FastSLAMConfig().estimate == DEFAULT_ESTIMATE == "weighted_mean"
+    rng = np.random.default_rng(0)
+    off = {"kmeans": [], "weighted_mean": []}
+    for _ in range(30):
+        cloud = ParticleSet.around(np.array([50.0, 50.0, 0.0]), 100, rng, 4.0, 0.02)
+        for method in off:
+            off[method].append(np.hypot(*(extract_estimate(cloud, method, rng=rng)[:2] - 50.0)))
+    # the mean is off by its sampling error (4 in / sqrt(100) per axis); the
+    # heaviest k-means third lies a good part of the spread away from the centre
+    assert np.mean(off["weighted_mean"]) < 1.0
+    assert np.mean(off["kmeans"]) > 2.5
