@@ -53,3 +53,14 @@ def test_1d_beats_2d_bins_on_the_rotated_map():
     two = run_experiment("4.23-rotated", seed=0, encoding="bin", patience=30)
     assert one.accuracy["crossings"] >= 0.9
     assert one.accuracy["crossings"] > two.accuracy["crossings"] + 0.2
+
+
+def test_without_position_noise_1d_bins_beat_2d_bins_near_the_crossings():
+    # with σ 0.5 in the few readings at each joist edge decide both encodings alike (level over 5 seeds);
+    # with exact positions the 1-D bins get every crossing cell right and 2-D bins 98.4% (all 5 seeds,
+    # full budget; the chapter's 1-D section)
+    one = run_experiment("4.23", seed=0, pos_noise=0.0, patience=40)
+    two = run_experiment("4.23", seed=0, pos_noise=0.0, encoding="bin", patience=40)
+    assert one.accuracy["crossings"] >= 0.99
+    assert one.accuracy["crossings"] > two.accuracy["crossings"]
+    assert one.accuracy["balanced"] > two.accuracy["balanced"]
