@@ -233,16 +233,20 @@ def test_backprop_gives_the_autograd_gradients():
             torch.testing.assert_close(g, p.grad, rtol=1e-5, atol=1e-7)
 
 
-def test_training_follows_torch_sgd_with_momentum():
-    # the hand-written update must walk the same path as torch.optim.SGD driven by autograd
+@pytest.mark.parametrize("optimizer", ["sgd", "adam"])
+def test_training_follows_torch_optimizers_driven_by_autograd(optimizer):
+    # the hand-written backward pass and update must walk the same path as torch.optim with autograd
     from msslam_teach.learning.network import JoistNet
 
     tr, va, te = _small_problem(n=300)
-    cfg = TrainConfig(max_epochs=5, seed=2, batch_size=32, patience=100)
+    cfg = TrainConfig(max_epochs=5, seed=2, batch_size=32, patience=100, optimizer=optimizer)
     ours = train_network(tr, va, te, cfg)
     gen = torch.Generator().manual_seed(2)
     net = JoistNet(tr[0].shape[1], 50, generator=gen)
-    opt = torch.optim.SGD(net.parameters(), lr=cfg.lr, momentum=cfg.momentum)
+    if optimizer == "sgd":
+        opt = torch.optim.SGD(net.parameters(), lr=cfg.lr, momentum=cfg.momentum)
+    else:
+        opt = torch.optim.Adam(net.parameters(), lr=cfg.lr)
     X, t = tr[0], torch.as_tensor(tr[1], dtype=torch.float32)
     for _ in range(5):
         perm = torch.randperm(len(X), generator=gen)

@@ -274,11 +274,14 @@ class _MomentumSGD:
 
 
 class _Adam:
-    """``torch.optim.Adam`` fed with the gradients of :func:`backprop`."""
+    """``torch.optim.Adam`` fed with the gradients of :func:`backprop` (its fused CPU kernel where torch has one)."""
 
     def __init__(self, params, lr):
         self.params = params
-        self.opt = torch.optim.Adam(params, lr=lr)
+        try:
+            self.opt = torch.optim.Adam(params, lr=lr, fused=True)
+        except (RuntimeError, TypeError, ValueError):
+            self.opt = torch.optim.Adam(params, lr=lr)
 
     def step(self, grads):
         for p, g in zip(self.params, grads):
