@@ -40,7 +40,10 @@ def test_the_learned_map_comes_from_the_ir_only_run_and_is_used():
     pred = res.joist_map.predict(np.array([[50.0, 10.0], [50.0, 37.0]]))
     assert pred[0] > 0.3 and pred[1] < -0.3
     assert res.metrics["mse_learned"] != res.metrics["mse_ir_only"]  # the rerun used it
-    assert set(res.metrics) >= {"mse_ir_only", "mse_learned", "map_accuracy", "epochs"}
+    assert set(res.metrics) >= {"mse_ir_only", "mse_learned", "map_accuracy", "map_balanced_accuracy", "epochs"}
+    # 2-in joists every 18 in: "no joist anywhere" would agree on 8 cells of 9
+    assert res.metrics["constant_map_accuracy"] == pytest.approx(16 / 18, abs=0.01)
+    assert 0.5 < res.metrics["map_balanced_accuracy"] < 1.0
 
 
 class _FakeSlam:

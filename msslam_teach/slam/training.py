@@ -193,7 +193,11 @@ class TrainingResult:
     metrics : dict
         ``mse_ir_only``, ``mse_learned``, ``max_ir_only``, ``max_learned``,
         ``map_accuracy`` (sign agreement with the true joist map over the
-        room), ``training_seconds``, ``epochs``.
+        room's 1-in cells), ``map_balanced_accuracy`` (the mean of the
+        agreement on joist cells and on gap cells: 0.5 for a constant map),
+        ``constant_map_accuracy`` (what "no joist anywhere" scores as
+        ``map_accuracy``: the room's gap fraction), ``training_seconds``,
+        ``epochs``.
     """
 
     ir_only: object
@@ -303,7 +307,10 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
 
     centres, shape = grid_centres(world.size)
     truth_map = world.joists.is_joist(centres[:, 0], centres[:, 1])
-    accuracy = float(np.mean((joist_map.predict(centres) > 0) == truth_map))
+    from msslam_teach.learning.experiments import balanced_accuracy, constant_map_accuracy
+
+    predicted = joist_map.predict(centres)
+    accuracy = float(np.mean((predicted > 0) == truth_map))
     m0, m1 = trajectory_metrics(ir_only.estimates, ir_only.truth), trajectory_metrics(with_map.estimates, with_map.truth)
     metrics = {
         "mse_ir_only": m0["mse"],
@@ -311,6 +318,8 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
         "mse_learned": m1["mse"],
         "max_learned": m1["max_error"],
         "map_accuracy": accuracy,
+        "map_balanced_accuracy": balanced_accuracy(predicted, truth_map),
+        "constant_map_accuracy": constant_map_accuracy(truth_map),
         "angle": float(angle),
         "training_seconds": float(train.seconds),
         "epochs": int(train.epochs),
