@@ -32,8 +32,12 @@ def run(quick: bool = False) -> dict:
         "ms_per_epoch": 1000.0 * r.train.seconds / max(1, r.train.epochs),
     }
     epochs = 100 if quick else 1000
+    cpu0 = time.process_time()
     full = run_experiment("4.7", seed=0, max_epochs=epochs, patience=epochs + 1)
     out[f"forced_{epochs}_epochs_seconds"] = full.train.seconds
+    # CPU time of this process for the whole run (data, training, scoring): what the run costs
+    # when other jobs share the cores and stretch its wall-clock time
+    out[f"forced_{epochs}_epochs_cpu_seconds"] = time.process_time() - cpu0
     out["forced_epochs"] = full.train.epochs
     out["forced_ms_per_epoch"] = 1000.0 * full.train.seconds / max(1, full.train.epochs)
     out["forced_balanced_accuracy"] = full.accuracy["balanced"]
