@@ -57,6 +57,27 @@ def weighted_mean_pose(particles: ParticleSet, weights=None) -> np.ndarray:
     return np.array([weighted_sum(w, particles.x), weighted_sum(w, particles.y), circular_mean(particles.theta, w)])
 
 
+def _draw_as_kmeans(n: int, k: int, rng, max_points: int = 4000) -> None:
+    """Advance ``rng`` by the draws :func:`kmeans_clusters` would make on ``n`` spread-out particles.
+
+    That is the one uniform of the weight-proportional subsample (more than
+    ``max_points`` particles) and the k-means++ start of SciPy's ``kmeans2``:
+    one index, then one uniform per further centroid. A caller that skips
+    k-means (the merged estimate's tail test) so leaves the random stream,
+    and so everything a filter does afterwards, as it would have been.
+    """
+    if not isinstance(rng, np.random.Generator):
+        return  # a seed or None: kmeans_clusters would have made a private generator
+    k = min(int(k), n)
+    if k == 1:
+        return
+    if n > max_points:
+        rng.random()
+    rng.integers(min(n, max_points))
+    for _ in range(k - 1):
+        rng.uniform()
+
+
 def kmeans_clusters(particles: ParticleSet, k: int = 3, rng=None, iterations: int = 10, max_points: int = 4000, weights=None):
     """Cluster the particle positions with SciPy's k-means (``kmeans2``, k-means++ start).
 
@@ -148,9 +169,33 @@ def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: fl
         estimate sits a little off-centre of a unimodal cloud; merging close
         pieces removes that bias while two distant hypotheses stay apart.
         With merging on, particles of weight below ``1e-3 / P`` are left
-        out (together they carry less than 0.1 % of the weight).
+        out (together they carry less than 0.1 % of the weight), and a
+        cloud whose far tail is negligible is not clustered at all (see
+        Notes).
     weights : (P,) array, optional
         ``particles.weights()`` if the caller has it already (not checked).
+
+    Notes
+    -----
+    With merging on, k-means is skipped for a unimodal cloud and the
+    weighted mean returned, which is what the merged k-means returns when
+    all its clusters merge. Let ``d_i`` be each particle's distance from the
+    weighted mean and the *far tail* the particles with ``d_i`` beyond half
+    the merge distance. If there is no far tail, every cluster centroid lies
+    within the merge distance of every other and the weighted mean is the
+    merged k-means answer exactly. If the far tail's first moment
+    ``T = Σ_far w_i d_i`` is at most :data:`TAIL_TOLERANCE` (0.1 in), the
+    tail carries under 2 % of the weight and can move the weighted mean by
+    at most ``T / (1 - Σ_far w_i)``: whether k-means would set those stray
+    particles apart or not, the estimate changes by about a tenth of an inch,
+    a fiftieth of the 5 in the filter counts as converged. Only a cloud with a
+    real rival hypothesis (or a spread-out one, as after an unknown start or
+    a kidnapping) is clustered. The random numbers k-means would have drawn
+    are drawn all the same, so a filter's particles go on exactly as with
+    the k-means call; only the reported estimate moves, by at most the bound
+    above. On the default route this spares the k-means
+    call on most of the steps that need one by the exact test alone (stray
+    particles a few inches out), which is most of the steps at 10⁴ particles.
     """
     if not np.isfinite(merge_distance) or merge_distance < 0:
         raise ValueError(f"merge_distance must be a finite number of inches >= 0, got {merge_distance!r}")
@@ -163,16 +208,19 @@ def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: fl
         if not keep.all():
             particles = ParticleSet._trusted(particles.x[keep], particles.y[keep], particles.theta[keep], particles.log_w[keep])
             w = particles.weights()
-        # Shortcut, exact: every cluster centroid is an average of its members,
-        # so if all particles lie within r of the weighted mean, all centroids
-        # lie within 2r of each other; with 2r <= merge_distance every cluster
-        # merges into the winner and the answer is the weighted mean itself.
+        # Shortcut (see Notes): every cluster centroid is an average of its
+        # members, so if all particles lie within r of the weighted mean, all
+        # centroids lie within 2r of each other; with 2r <= merge_distance
+        # every cluster merges into the winner and the answer is the weighted
+        # mean itself. A far tail of first moment <= TAIL_TOLERANCE is let pass.
         mean = weighted_mean_pose(particles, w)
         dx, dy = particles.x - mean[0], particles.y - mean[1]
         r2 = dx * dx + dy * dy
-        if not w.min() > 0:
-            r2 = r2[w > 0]
-        if 2 * np.sqrt(r2.max()) <= merge_distance:
+        far = r2 > 0.25 * merge_distance * merge_distance
+        if not far.any():
+            return mean
+        if weighted_sum(w[far], np.sqrt(r2[far])) <= TAIL_TOLERANCE:
+            _draw_as_kmeans(particles.n, k, rng)
             return mean
     labels, total = kmeans_clusters(particles, k, rng, weights=w)
     best = int(np.argmax(total))
@@ -197,6 +245,10 @@ def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: fl
 
 NEGLIGIBLE = 1e-3
 """Particles with weight below ``NEGLIGIBLE / P`` are ignored by the merged estimate."""
+
+TAIL_TOLERANCE = 0.1
+"""Largest first moment ``Σ w_i d_i`` (in) of the far tail of a cloud that the
+merged estimate still treats as one cluster (see :func:`kmeans_pose`)."""
 
 MERGE_DISTANCE = 12.0
 """Merge distance (in) of the ``kmeans_merged`` estimator: about twice the

@@ -278,7 +278,10 @@ class ParticleFilter:
         w = self.particles.weights()
         resultant = float(np.hypot(weighted_sum(w, np.cos(self.particles.theta)), weighted_sum(w, np.sin(self.particles.theta))))
         if resultant >= 0.9:
-            return np.array([circular_mean(self.particles.theta, w)]), float(np.sqrt(-2.0 * np.log(resultant)))
+            # round-off can put the length of a mean of unit vectors a hair above 1
+            # (all particles on one heading, as with Alg. 8): the spread is then 0
+            spread = float(np.sqrt(-2.0 * np.log(resultant))) if resultant < 1.0 else 0.0
+            return np.array([circular_mean(self.particles.theta, w)]), spread
         bins = 8
         return -np.pi + (np.arange(bins) + 0.5) * (2 * np.pi / bins), np.pi / bins
 
