@@ -133,3 +133,25 @@ def test_paths_of_a_real_run_are_the_filter_s_lineage():
     rms = lambda d: float(np.sqrt(np.mean((d - 5.0) ** 2)))  # noqa: E731
     assert rms(from_parent) < 1.7 < 2.0 < rms(from_same_index)
     assert run.estimates.shape == (64, 3)
+
+
+def test_laps_add_readings_and_the_first_lap_is_the_one_lap_run():
+    from msslam_teach.slam.training import repeat_route
+    from msslam_teach.world.builtin import load_map
+
+    world = load_map("default")
+    assert repeat_route(world, 1) is world
+    two = repeat_route(world, 2)
+    assert len(two.route) == 2 * len(world.route) - 1 and np.allclose(two.route[-1], world.route[0])
+    cfg = TrainConfig(seed=1, max_epochs=30, threads=1)
+    one = train_joist_map_from_slam(1, samples=500, train_config=cfg)
+    laps = train_joist_map_from_slam(1, samples=500, train_config=cfg, laps=2)
+    assert len(laps.ir_only.estimates) == 2 * len(one.ir_only.estimates) == 128
+    # the first lap is the same run (same seed, causal filter): the IR-only figure does not move
+    assert laps.metrics["mse_ir_only"] == one.metrics["mse_ir_only"]
+    np.testing.assert_array_equal(laps.ir_only.estimates[:64], one.ir_only.estimates)
+    # the robot retraced the same route: the training draws come from the same 64 true positions
+    assert laps.samples.xy.shape == (500, 2)
+    assert np.allclose(laps.ir_only.truth[64:], one.ir_only.truth)
+    with pytest.raises(ValueError, match="laps must be"):
+        train_joist_map_from_slam(1, samples=10, train_config=cfg, laps=0)

@@ -239,9 +239,21 @@ def _slam_run(world, seed, sensors, config, noise, sensor_options=None, hooks=No
     return result
 
 
+def repeat_route(world, laps: int):
+    """``world`` with its closed route driven ``laps`` times (the same waypoints again from the start)."""
+    from dataclasses import replace
+
+    if laps == 1:
+        return world
+    route = np.asarray(world.route, dtype=float)
+    if np.hypot(*(route[-1] - route[0])) > 1e-9:
+        raise ValueError(f"map {world.name!r}: only a closed route (last waypoint = first) can be driven in laps")
+    return replace(world, route=np.vstack([route] + [route[1:]] * (laps - 1)))
+
+
 def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100, samples: int = 2000, angle: float | None = None,
                               train_config=None, noise: NoiseConfig | None = None, fusion: str = "product", learned_sigma: float = 0.5,
-                              draw: str = "steps", likelihood: str = "gaussian", progress: bool = False) -> TrainingResult:
+                              draw: str = "steps", likelihood: str = "gaussian", laps: int = 1, progress: bool = False) -> TrainingResult:
     """The whole of thesis §6.3 for one seed: IR-only SLAM → roulette draw → 1-D bin network → rerun.
 
     Parameters
@@ -278,16 +290,24 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
         (:func:`~msslam_teach.slam.sensors.make_joist`): ``gaussian`` with
         ``learned_sigma``, or ``mixture`` (the map's value as the chance of
         a joist, the sensor's own σ; ``learned_sigma`` unused).
+    laps : int
+        Laps of the route the IR-only run drives to collect the training
+        data (1: the thesis' one lap). Its first lap is the IR-only run of
+        the comparison (same seed, same noise: the filter is causal, so its
+        first-lap estimates are the one-lap run's), and the rerun with the
+        learned map drives one lap; more laps only add readings.
     progress : bool
         tqdm bar while training.
     """
     from msslam_teach.learning import Bin1DEncoding, JoistSamples, TrainConfig, estimate_joist_angle, fit_joist_map
 
     world = load_map(map)
+    if isinstance(laps, bool) or not isinstance(laps, (int, np.integer)) or laps < 1:
+        raise ValueError(f"laps must be a whole number >= 1, got {laps!r}")
     noise = noise or NoiseConfig()
     config = FastSLAMConfig(particles=particles, fusion=fusion)
     log = ParticleLog("joist")
-    ir_only = _slam_run(world, seed, ("ir",), config, noise, hooks=[log])
+    ir_only = _slam_run(repeat_route(world, int(laps)), seed, ("ir",), config, noise, hooks=[log])
     draw_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(3)[2])
     xy, readings, steps = draw_training_samples(log, samples, draw_rng, draw)
     xy = np.clip(xy, 0.0, np.nextafter(np.asarray(world.size), 0.0))
@@ -311,7 +331,10 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
 
     predicted = joist_map.predict(centres)
     accuracy = float(np.mean((predicted > 0) == truth_map))
-    m0, m1 = trajectory_metrics(ir_only.estimates, ir_only.truth), trajectory_metrics(with_map.estimates, with_map.truth)
+    lap = len(with_map.estimates)
+    if laps > 1 and not np.allclose(ir_only.truth[:lap], with_map.truth):
+        raise ValueError("the multi-lap run's first lap does not retrace the one-lap route")
+    m0, m1 = trajectory_metrics(ir_only.estimates[:lap], ir_only.truth[:lap]), trajectory_metrics(with_map.estimates, with_map.truth)
     metrics = {
         "mse_ir_only": m0["mse"],
         "max_ir_only": m0["max_error"],
@@ -338,10 +361,11 @@ class TrainingTask:
     draw: str = "steps"
     learned_sigma: float = 0.5
     likelihood: str = "gaussian"
+    laps: int = 1
 
     def __call__(self, seed: int) -> dict:
         from msslam_teach.learning import TrainConfig
 
         res = train_joist_map_from_slam(seed, self.map, self.particles, self.samples, train_config=TrainConfig(seed=int(seed), max_epochs=self.max_epochs, threads=1),
-                                        learned_sigma=self.learned_sigma, draw=self.draw, likelihood=self.likelihood)
+                                        learned_sigma=self.learned_sigma, draw=self.draw, likelihood=self.likelihood, laps=self.laps)
         return dict(res.metrics)
