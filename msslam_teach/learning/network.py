@@ -15,7 +15,7 @@ seeded by the config, and no global random state is touched.
 
 Speed: the layers are tiny, so the cost of a training step is the number
 of torch calls, not arithmetic. The gradients are written out by hand
-(:func:`backprop`), the momentum update is three multi-tensor calls, each
+(:func:`backprop`) and handed to torch's multi-tensor optimizer, each
 epoch shuffles the training set once and slices its batches, the three
 error figures come from one batched forward under ``inference_mode``, and
 torch runs on one thread. A 1,000-epoch bin run went from 20–29 s to a
@@ -252,36 +252,25 @@ def _gradients(W1t, b1, w2, b2, X, t):
     return torch.mm(delta.t(), X), delta.sum(0), torch.mv(h.t(), e).unsqueeze(0), e.sum(0, keepdim=True)
 
 
-class _MomentumSGD:
-    """SGD with momentum on a list of tensors, the update of ``torch.optim.SGD``.
+class _Optimizer:
+    """A ``torch.optim`` optimizer fed with the gradients of :func:`backprop`.
 
-    ``v ← μ v + g`` (``v = g`` on the first step), ``p ← p - η v``: three
-    multi-tensor calls per step instead of the optimizer's per-call
-    bookkeeping, which on a network this small costs more than the update.
+    SGD with momentum is ``torch.optim.SGD`` (its multi-tensor path), Adam
+    is ``torch.optim.Adam`` (its fused CPU kernel where torch has one). The
+    gradients are handed over as ``.grad`` instead of coming from autograd;
+    the update is torch's own, so a test can compare it with a plain
+    autograd + ``torch.optim`` run step for step.
     """
 
-    def __init__(self, params, lr, momentum):
-        self.params, self.lr, self.momentum = params, float(lr), float(momentum)
-        self.velocity = None
-
-    def step(self, grads):
-        if self.velocity is None:
-            self.velocity = [g.clone() for g in grads]
-        else:
-            torch._foreach_mul_(self.velocity, self.momentum)
-            torch._foreach_add_(self.velocity, grads)
-        torch._foreach_add_(self.params, self.velocity, alpha=-self.lr)
-
-
-class _Adam:
-    """``torch.optim.Adam`` fed with the gradients of :func:`backprop` (its fused CPU kernel where torch has one)."""
-
-    def __init__(self, params, lr):
+    def __init__(self, params, config):
         self.params = params
-        try:
-            self.opt = torch.optim.Adam(params, lr=lr, fused=True)
-        except (RuntimeError, TypeError, ValueError):
-            self.opt = torch.optim.Adam(params, lr=lr)
+        if config.optimizer == "sgd":
+            self.opt = torch.optim.SGD(params, lr=config.lr, momentum=config.momentum, foreach=True)
+        else:
+            try:
+                self.opt = torch.optim.Adam(params, lr=config.lr, fused=True)
+            except (RuntimeError, TypeError, ValueError):
+                self.opt = torch.optim.Adam(params, lr=config.lr)
 
     def step(self, grads):
         for p, g in zip(self.params, grads):
@@ -297,7 +286,7 @@ def _train(Xtr, ttr, Xva, tva, Xte, tte, config, progress):
     params = list(model.parameters())
     # views sharing the parameters' storage, so the in-place updates reach them
     W1t, b1, w2, b2 = model.hidden.weight.detach().t(), model.hidden.bias.detach(), model.out.weight.detach()[0], model.out.bias.detach()
-    opt = _MomentumSGD(params, config.lr, config.momentum) if config.optimizer == "sgd" else _Adam(params, config.lr)
+    opt = _Optimizer(params, config)
     n = len(Xtr)
     bs = min(config.batch_size, n)
 
