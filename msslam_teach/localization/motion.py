@@ -14,6 +14,7 @@ moves with ``cos θ``.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,12 +53,12 @@ class MotionNoise:
 
     def distance_sigma(self, distance: float) -> float:
         """Standard deviation of a drive of ``distance`` inches."""
-        return self.encoder_sigma * np.sqrt(abs(float(distance)) / self.step_length)
+        return self.encoder_sigma * math.sqrt(abs(float(distance)) / self.step_length)  # sqrt is exactly rounded: np.sqrt's number
 
 
 def _check_control(control: Control) -> tuple[float, float]:
     turn, drive = float(control.turn), float(control.drive)
-    if not (np.isfinite(turn) and np.isfinite(drive)):
+    if not (math.isfinite(turn) and math.isfinite(drive)):
         raise ValueError(f"control must have a finite turn and drive, got turn={control.turn!r}, drive={control.drive!r}")
     return turn, drive
 

@@ -354,7 +354,7 @@ def extract_corners(scan: RangeScan, method: str = "window", threshold: float = 
     if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1:
         raise ValueError(f"corner window must be a whole number of samples >= 1, got {window!r}")
     for name, v in (("min_arm", min_arm), ("split_distance", split_distance), ("min_length", min_length)):
-        if not np.isfinite(v) or v < 0:
+        if not (v >= 0 and v < np.inf):  # finite and >= 0 (NaN fails)
             raise ValueError(f"corner {name} must be a finite number >= 0 in, got {v!r}")
     if isinstance(min_points, bool) or not isinstance(min_points, (int, np.integer)) or min_points < 2:
         raise ValueError(f"corner min_points must be a whole number >= 2, got {min_points!r}")

@@ -194,9 +194,10 @@ class IRCornerModel(SensorModel):
             # (e.u / s_along)^2 + (e.n / s_across)^2 as the quadratic form
             # qxx ex^2 + 2 qxy ex ey + qyy ey^2: its (B, K) coefficients are
             # cheap, and the (B, K, M) work shrinks to a few products
-            qxx = -0.5 * (ux * ux * ia + uy * uy * ic)
+            uxx, uyy = ux * ux, uy * uy
+            qxx = -0.5 * (uxx * ia + uyy * ic)
             qxy = -(ux * uy * (ia - ic))  # -0.5 * 2
-            qyy = -0.5 * (uy * uy * ia + ux * ux * ic)
+            qyy = -0.5 * (uyy * ia + uxx * ic)
             if pose_major:
                 # (K, M, B): every array operation runs along the poses (long,
                 # contiguous) instead of along the M map corners (a dozen)

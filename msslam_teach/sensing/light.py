@@ -97,11 +97,18 @@ class LightModel(SensorModel):
         ux, uy = np.cos(psi), np.sin(psi)
         dx, dy = bx - poses[:, 0], by - poses[:, 1]
         s = dx * ux + dy * uy
-        t = -dx * uy + dy * ux
-        width = cfg.width0 + np.maximum(s, 0.0) * np.tan(cfg.sigma)
+        t = dy * ux - dx * uy  # = -dx uy + dy ux exactly (IEEE rounding is symmetric in sign)
+        width = cfg.width0 + np.maximum(s, 0.0) * self._tan_sigma()
         g = np.exp(-0.5 * (t / width) ** 2)
         g = np.where((s >= 0) & (s <= cfg.max_range), g, 0.0)
         return cfg.floor + g
+
+    def _tan_sigma(self):
+        """``np.tan(config.sigma)``, computed once per config."""
+        cached = getattr(self, "_tan_cache", None)
+        if cached is None or cached[0] is not self.config:
+            cached = self._tan_cache = (self.config, np.tan(self.config.sigma))
+        return cached[1]
 
     def likelihood_grid(self, reading, grid, heading=None) -> np.ndarray:
         """The extruded Gaussian on ``grid``: the same formula as :meth:`weight`,
