@@ -213,8 +213,9 @@ def normalized_weights(log_w) -> np.ndarray:
         raise ValueError("log-weights must not contain NaN or +inf")
     if top == -np.inf:
         return np.full(log_w.size, 1.0 / log_w.size)
-    w = np.exp(log_w - top)
-    return w / w.sum()
+    w = np.exp(log_w) if top == 0.0 else np.exp(log_w - top)  # x - 0 is x: the filter keeps its top at 0
+    w /= w.sum()
+    return w
 
 
 def weighted_sum(weights, values) -> float:
