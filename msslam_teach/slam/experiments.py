@@ -14,7 +14,8 @@ sensor's noise from its own stream, so "distance" and "distance + joist"
 on seed 7 see the same IR noise and the same odometry.
 
 Defaults: 100 particles, the §3.3 noise, the weighted-mean estimate
-(``estimate="kmeans"`` for the thesis' k-means rule), resampling every step; fusion by the product rule (proper Bayes, see
+(``estimate="kmeans"`` for the thesis' k-means rule), resampling every
+step; fusion by the product rule (proper Bayes, see
 :mod:`msslam_teach.slam.fusion`); pass ``fusion="sum"`` for the thesis'
 sum.
 """
