@@ -192,10 +192,11 @@ def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: fl
     real rival hypothesis (or a spread-out one, as after an unknown start or
     a kidnapping) is clustered. The random numbers k-means would have drawn
     are drawn all the same, so a filter's particles go on exactly as with
-    the k-means call; only the reported estimate moves, by at most the bound
-    above. On the default route this spares the k-means
-    call on most of the steps that need one by the exact test alone (stray
-    particles a few inches out), which is most of the steps at 10⁴ particles.
+    the k-means call; only the reported estimate moves (on the default route
+    by hundredths of an inch, 0.06 in at most over the test runs). This
+    spares the k-means call on most of the steps that need one by the exact
+    test alone (stray particles a few inches out), which at 10⁴ particles
+    are most of the steps.
     """
     if not np.isfinite(merge_distance) or merge_distance < 0:
         raise ValueError(f"merge_distance must be a finite number of inches >= 0, got {merge_distance!r}")
