@@ -11,7 +11,9 @@ The machine is shared and noisy, so the particle counts take turns: each
 round replays the steps once at every count (the 100-particle filter several
 times, its replay being short), and the figures are the median and the best
 over the rounds. The ratios are taken round by round (two counts timed
-moments apart see the same load) and their median is reported.
+moments apart see the same load) and their median is reported. The
+100-particle figure also comes as CPU time, which leaves out the waits for
+a core that other work on the machine causes.
 """
 
 from __future__ import annotations
@@ -40,14 +42,23 @@ def recorded_steps(n_steps: int, seed: int = 0):
     return world, out
 
 
-def replay_seconds(n_particles: int, steps, world, seed: int = 0, sensors=SENSORS, **options) -> float:
-    """Mean wall-clock seconds of one ``step`` + ``estimate`` over one replay of ``steps``."""
+def replay_times(n_particles: int, steps, world, seed: int = 0, sensors=SENSORS, **options) -> tuple:
+    """Mean wall-clock and CPU seconds of one ``step`` + ``estimate`` over one replay of ``steps``.
+
+    The CPU time (``time.process_time``) leaves out the time the process
+    waited for a core, so it varies less on a busy machine.
+    """
     pf = make_pf(world, world.start, sensors, np.random.default_rng(seed), particles=n_particles, **options)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for control, scan in steps:
         pf.step(control, scan)
         pf.estimate()
-    return (time.perf_counter() - t0) / len(steps)
+    return (time.perf_counter() - t0) / len(steps), (time.process_time() - c0) / len(steps)
+
+
+def replay_seconds(n_particles: int, steps, world, seed: int = 0, sensors=SENSORS, **options) -> float:
+    """Mean wall-clock seconds of one ``step`` + ``estimate`` over one replay of ``steps``."""
+    return replay_times(n_particles, steps, world, seed, sensors, **options)[0]
 
 
 def step_seconds(n_particles: int, steps, world, repeat: int = 3, sensors=SENSORS, **options) -> float:
@@ -83,7 +94,8 @@ def run(quick: bool = False) -> dict:
     med = {n: float(np.median(v)) for n, v in t.items()}
     best = {n: float(v.min()) for n, v in t.items()}
     # a longer run of the 100-particle filter alone for its steps per second
-    t100 = np.asarray([replay_seconds(100, steps, world, r) for r in range(10 if quick else 60)])
+    both = np.asarray([replay_times(100, steps, world, r) for r in range(10 if quick else 60)])
+    t100, cpu100 = both[:, 0], both[:, 1]
     repeat = 2 if quick else 9
     t_mean = step_seconds(100, steps, world, repeat=repeat, estimate="weighted_mean")
     t_no_ir = step_seconds(100, steps, world, repeat=repeat, sensors=("joist", "light", "compass", "gyro", "encoder"))
@@ -107,6 +119,7 @@ def run(quick: bool = False) -> dict:
         "step_seconds_best": {str(n): best[n] for n in COUNTS},
         "steps_per_second_100": float(1.0 / np.median(t100)),
         "steps_per_second_100_best": float(1.0 / t100.min()),
+        "steps_per_second_100_cpu_time": float(1.0 / np.median(cpu100)),
         "steps_per_second_100_weighted_mean_estimate": 1.0 / t_mean,
         "steps_per_second_100_without_ir": 1.0 / t_no_ir,
         "ir_corner_extraction_seconds": t_corners,
