@@ -178,6 +178,9 @@ class IRCornerModel(SensorModel):
             return np.full(P, np.nan)
         sa, sc, phi = self._sigmas(c)
         ia, ic = 1.0 / sa**2, 1.0 / sc**2  # (K,)
+        # -0.5 (a ia + b ic) = a (-0.5 ia) + b (-0.5 ic) and -(a (ia - ic)) = a (ic - ia)
+        # exactly (halving and negation commute with rounding), on (K,) instead of (B, K)
+        ha, hc, dca = -0.5 * ia, -0.5 * ic, ic - ia
         mx, my = self.map_corners[:, 0], self.map_corners[:, 1]
         pose_major = P >= _POSE_MAJOR
         out = np.empty(P)
@@ -195,9 +198,9 @@ class IRCornerModel(SensorModel):
             # qxx ex^2 + 2 qxy ex ey + qyy ey^2: its (B, K) coefficients are
             # cheap, and the (B, K, M) work shrinks to a few products
             uxx, uyy = ux * ux, uy * uy
-            qxx = -0.5 * (uxx * ia + uyy * ic)
-            qxy = -(ux * uy * (ia - ic))  # -0.5 * 2
-            qyy = -0.5 * (uyy * ia + uxx * ic)
+            qxx = uxx * ha + uyy * hc
+            qxy = ux * uy * dca  # -0.5 * 2 (ia - ic)
+            qyy = uyy * ha + uxx * hc
             if pose_major:
                 # (K, M, B): every array operation runs along the poses (long,
                 # contiguous) instead of along the M map corners (a dozen)
