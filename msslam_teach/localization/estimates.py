@@ -57,27 +57,6 @@ def weighted_mean_pose(particles: ParticleSet, weights=None) -> np.ndarray:
     return np.array([weighted_sum(w, particles.x), weighted_sum(w, particles.y), circular_mean(particles.theta, w)])
 
 
-def _draw_as_kmeans(n: int, k: int, rng, max_points: int = 4000) -> None:
-    """Advance ``rng`` by the draws :func:`kmeans_clusters` would make on ``n`` spread-out particles.
-
-    That is the one uniform of the weight-proportional subsample (more than
-    ``max_points`` particles) and the k-means++ start of SciPy's ``kmeans2``:
-    one index, then one uniform per further centroid. A caller that skips
-    k-means (the merged estimate's tail test) so leaves the random stream,
-    and so everything a filter does afterwards, as it would have been.
-    """
-    if not isinstance(rng, np.random.Generator):
-        return  # a seed or None: kmeans_clusters would have made a private generator
-    k = min(int(k), n)
-    if k == 1:
-        return
-    if n > max_points:
-        rng.random()
-    rng.integers(min(n, max_points))
-    for _ in range(k - 1):
-        rng.uniform()
-
-
 def kmeans_clusters(particles: ParticleSet, k: int = 3, rng=None, iterations: int = 10, max_points: int = 4000, weights=None):
     """Cluster the particle positions with SciPy's k-means (``kmeans2``, k-means++ start).
 
@@ -190,13 +169,11 @@ def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: fl
     particles apart or not, the estimate changes by about a tenth of an inch,
     a fiftieth of the 5 in the filter counts as converged. Only a cloud with a
     real rival hypothesis (or a spread-out one, as after an unknown start or
-    a kidnapping) is clustered. The random numbers k-means would have drawn
-    are drawn all the same, so a filter's particles go on exactly as with
-    the k-means call; only the reported estimate moves (on the default route
-    by hundredths of an inch, 0.06 in at most over the test runs). This
-    spares the k-means call on most of the steps that need one by the exact
-    test alone (stray particles a few inches out), which at 10⁴ particles
-    are most of the steps.
+    a kidnapping) is clustered. The filters give the estimate a random
+    stream of its own, so whether k-means runs or not, the particles go on
+    the same. This spares the k-means call on most of the steps that need
+    one by the exact test alone (stray particles a few inches out), which
+    at 10⁴ particles are most of the steps.
     """
     if not np.isfinite(merge_distance) or merge_distance < 0:
         raise ValueError(f"merge_distance must be a finite number of inches >= 0, got {merge_distance!r}")
@@ -221,7 +198,6 @@ def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: fl
         if not far.any():
             return mean
         if weighted_sum(w[far], np.sqrt(r2[far])) <= TAIL_TOLERANCE:
-            _draw_as_kmeans(particles.n, k, rng)
             return mean
     labels, total = kmeans_clusters(particles, k, rng, weights=w)
     best = int(np.argmax(total))

@@ -156,6 +156,14 @@ class PFConfig:
             raise ValueError(f"kidnap must be a KidnapConfig or None, got {type(self.kidnap).__name__}")
 
 
+
+def _spawn(rng: np.random.Generator) -> np.random.Generator:
+    """An independent child of ``rng`` that leaves ``rng``'s own stream untouched."""
+    try:
+        return rng.spawn(1)[0]
+    except (TypeError, AttributeError):  # a bit generator made without a SeedSequence
+        return np.random.Generator(rng.bit_generator.jumped())
+
 class ParticleFilter:
     """Multi-sensor particle-filter localization on a known map (thesis Alg. 7).
 
@@ -196,6 +204,9 @@ class ParticleFilter:
         self.world = world
         self.config = config or PFConfig()
         self.rng = rng
+        # the estimate's own stream (k-means' start), spawned without drawing from rng: whether
+        # or not an estimator draws random numbers, the particles' stream stays the same
+        self._estimate_rng = _spawn(rng)
         self.recorder = recorder
         self.models = dict(models)
         for name, m in self.models.items():
@@ -445,7 +456,7 @@ class ParticleFilter:
         total = weights.sum()
         ess = float(total * total / weighted_sum(weights, weights))  # effective_sample_size, the weights known valid
         # the estimate comes from the weighted cloud, before resampling adds its noise
-        self._estimate = None if kidnapped else extract_estimate(p, cfg.estimate, rng=self.rng, weights=weights)
+        self._estimate = None if kidnapped else extract_estimate(p, cfg.estimate, rng=self._estimate_rng, weights=weights)
         if kidnapped:
             self._recover(scan, t)
             resampled = True
@@ -490,7 +501,7 @@ class ParticleFilter:
     def estimate(self) -> np.ndarray:
         """The pose estimate ``[x, y, theta]`` by ``config.estimate`` (always finite)."""
         if self._estimate is None:
-            self._estimate = extract_estimate(self.particles, self.config.estimate, rng=self.rng)
+            self._estimate = extract_estimate(self.particles, self.config.estimate, rng=self._estimate_rng)
         return self._estimate.copy()
 
 

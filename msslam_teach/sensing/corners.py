@@ -188,10 +188,6 @@ def _split(x, y, xl, yl, a, b, split_distance, min_points):
     """Recursive split of the run ``[a, b]`` (inclusive indices into ``x``, ``y``).
 
     ``xl``, ``yl`` are the same coordinates as Python lists (cheap scalars).
-    A long piece's distances from its chord are measured with NumPy; a short
-    one's (up to :data:`_SHORT` candidate samples) on the Python floats,
-    where the same IEEE operations give the same numbers without the
-    per-call cost of NumPy.
 
     Returns the pieces as sorted ``(first, last)`` index pairs; neighbouring
     pieces share their end sample.
@@ -207,22 +203,14 @@ def _split(x, y, xl, yl, a, b, split_distance, min_points):
         chx, chy = xl[b] - xa, yl[b] - ya
         length = math.hypot(chx, chy)
         lo, hi = a + edge, b - edge + 1
-        if length >= 1e-9 and hi - lo <= _SHORT:
-            # distances of the candidate samples from the chord a-b, first largest
-            best, k = -1.0, 0
-            for i in range(lo, hi):
-                di = abs((xl[i] - xa) * chy - (yl[i] - ya) * chx) / length
-                if di > best:
-                    best, k = di, i - lo
+        # distances of the candidate samples only, from the chord a-b
+        rx, ry = x[lo:hi] - xa, y[lo:hi] - ya
+        if length < 1e-9:
+            d = np.hypot(rx, ry)
         else:
-            # distances of the candidate samples only, from the chord a-b
-            rx, ry = x[lo:hi] - xa, y[lo:hi] - ya
-            if length < 1e-9:
-                d = np.hypot(rx, ry)
-            else:
-                d = np.abs(rx * chy - ry * chx) / length
-            k = int(d.argmax())
-            best = d[k]
+            d = np.abs(rx * chy - ry * chx) / length
+        k = int(d.argmax())
+        best = d[k]
         if best > split_distance:
             k += lo
             stack.append((k, b))
@@ -230,10 +218,6 @@ def _split(x, y, xl, yl, a, b, split_distance, min_points):
         else:
             done.append((a, b))
     return sorted(done)
-
-
-_SHORT = 64
-"""Pieces with at most this many candidate split samples are measured on Python floats."""
 
 
 _MERGE_COS = float(np.cos(np.deg2rad(10.0)))

@@ -97,35 +97,6 @@ def _exp_in_place(g: np.ndarray) -> np.ndarray:
     return g
 
 
-def _pairwise_rows(rows: np.ndarray) -> np.ndarray:
-    """Column sums of ``rows`` ``(n, B)``, bit for bit equal to summing each column
-    as one contiguous run of ``n`` numbers with ``numpy.sum``.
-
-    NumPy sums a contiguous run pairwise: fewer than 8 numbers one after
-    another; up to 128 in eight interleaved partial sums, combined as
-    ``((r0 + r1) + (r2 + r3)) + ((r4 + r5) + (r6 + r7))``, then the rest one
-    by one; more, as the sum of two halves (the first a multiple of 8 long).
-    Here the same additions happen, each over all ``B`` columns at once, so
-    the pose-major IR weight gives exactly the numbers of the pose-minor one.
-    """
-    n = rows.shape[0]
-    if n < 8:
-        res = rows[0].copy()
-        for i in range(1, n):
-            res += rows[i]
-        return res
-    if n <= 128:
-        n8 = n - n % 8
-        r = rows[:n8].reshape(n8 // 8, 8, -1).sum(axis=0) if n8 > 8 else rows[:8].copy()  # r[j] = rows[j] + rows[j + 8] + ...
-        res = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
-        for i in range(n8, n):
-            res += rows[i]
-        return res
-    half = n // 2
-    half -= half % 8
-    return _pairwise_rows(rows[:half]) + _pairwise_rows(rows[half:])
-
-
 class IRCornerModel(SensorModel):
     """IR scan → corners → sum of 2-D Gaussians against the map corners (Alg. 4).
 
@@ -221,7 +192,7 @@ class IRCornerModel(SensorModel):
             g += ey
             g = _exp_in_place(g)
             if pose_major:
-                out[lo : lo + block] = _pairwise_rows(g.reshape(K * M, -1)) / K
+                out[lo : lo + block] = g.reshape(K * M, -1).sum(axis=0) / K
             else:
                 out[lo : lo + block] = g.sum(axis=(1, 2)) / K
         return self.config.floor + out
