@@ -17,6 +17,8 @@ Book chapter *Particle filters*.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -446,14 +448,21 @@ def filter_weights(log_w_prev, log_likelihood, resampled: bool, memory: float = 
     (P,) ndarray
         The new log-weights (shifted so the largest is 0, to stay in range).
     """
-    prev = np.zeros(np.shape(log_w_prev)) if resampled else memory * np.asarray(log_w_prev, dtype=float)
+    prev = np.asarray(log_w_prev, dtype=float)
+    if resampled:
+        prev = np.zeros(prev.shape)
+    elif memory != 1.0:
+        prev = memory * prev
     ll = np.asarray(log_likelihood, dtype=float)
     if ll.shape != prev.shape:
         raise ValueError(f"log_likelihood has shape {ll.shape}, expected {prev.shape}")
-    out = prev + np.where(np.isnan(ll), 0.0, ll)
+    out = prev + ll
     top = out.max()
-    if np.isfinite(top):
-        out = out - top
+    if top != top:  # NaN: some particle has no evidence and keeps its weight
+        out = prev + np.where(np.isnan(ll), 0.0, ll)
+        top = out.max()
+    if math.isfinite(top):
+        out -= top
     return out
 
 

@@ -156,13 +156,13 @@ class PFConfig:
             raise ValueError(f"kidnap must be a KidnapConfig or None, got {type(self.kidnap).__name__}")
 
 
-
 def _spawn(rng: np.random.Generator) -> np.random.Generator:
     """An independent child of ``rng`` that leaves ``rng``'s own stream untouched."""
     try:
         return rng.spawn(1)[0]
     except (TypeError, AttributeError):  # a bit generator made without a SeedSequence
         return np.random.Generator(rng.bit_generator.jumped())
+
 
 class ParticleFilter:
     """Multi-sensor particle-filter localization on a known map (thesis Alg. 7).
@@ -437,19 +437,8 @@ class ParticleFilter:
             ratio = self.detector.ratio
         # 3-4. fuse and filter the weights (eq. 5.4); all abstain -> unchanged
         ll = self._log_likelihood(per, complete)
-        fast = bool(per) and len(complete) == len(per) and cfg.resampling.memory == 1.0
-        if fast:
-            # filter_weights written out for its usual case: memory 1, no NaN
-            log_w = p.log_w + ll
-            top = log_w.max()
-            fast = top == top  # a NaN after all: take the general path
-            if fast:
-                if math.isfinite(top):
-                    log_w -= top
-                p.log_w = log_w
-        if not fast:
-            p.log_w = log_w = filter_weights(p.log_w, ll, resampled=False, memory=cfg.resampling.memory)
-            top = log_w.max()
+        p.log_w = log_w = filter_weights(p.log_w, ll, resampled=False, memory=cfg.resampling.memory)
+        top = log_w.max()
         if not (math.isfinite(top) or np.isfinite(log_w).any()):
             p.log_w = np.zeros(p.n)  # every particle impossible: start the weights afresh
         weights = p.weights()
