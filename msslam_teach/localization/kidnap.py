@@ -99,10 +99,11 @@ def cloud_likelihood(weights, likelihoods) -> float:
     """
     w = np.asarray(weights, dtype=float)
     lk = np.asarray(likelihoods, dtype=float)
-    ok = ~np.isnan(lk)
-    if ok.all():  # the usual case: no masking needed
+    low = lk.min() if lk.size else 0.0
+    if low == low:  # the usual case, no NaN (a NaN makes the minimum NaN): no masking needed
         ws = w.sum()
         return weighted_sum(w, lk) / ws if ws > 0 else float("nan")
+    ok = ~np.isnan(lk)
     if not ok.any():
         return float("nan")
     ws = w[ok].sum()

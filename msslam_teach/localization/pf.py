@@ -430,9 +430,7 @@ class ParticleFilter:
         kidnapped = False
         if self.detector is not None:
             prior = p.weights()
-            total = prior.sum()
-            scores = {name: (weighted_sum(prior, w) / total if total > 0 else float("nan")) if name in complete else cloud_likelihood(prior, w)
-                      for name, w in per.items()}  # the first form is cloud_likelihood without its NaN check
+            scores = {name: cloud_likelihood(prior, w) for name, w in per.items()}
             kidnapped = self.detector.update(scores)
             ratio = self.detector.ratio
         # 3-4. fuse and filter the weights (eq. 5.4); all abstain -> unchanged
