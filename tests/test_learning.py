@@ -337,6 +337,20 @@ def test_every_thesis_figure_has_a_config():
         get_experiment("4.7", encoding="onehot")
 
 
+def test_path_data_train_the_whole_budget_random_data_stop_after_200_epochs():
+    for fig in ("4.16", "4.17", "4.19", "4.21", "4.23", "4.23-rotated"):
+        exp = get_experiment(fig)
+        assert exp.data == "path" and exp.stop_patience == exp.max_epochs == 1000
+        assert exp.train_config(seed=3).patience == 1000 and exp.to_dict()["patience"] == 1000
+    assert get_experiment("4.23", max_epochs=300).train_config().patience == 300  # follows the budget
+    for fig in ("4.5", "4.6", "4.7", "4.9", "4.10", "4.12", "4.13", "4.14"):
+        assert get_experiment(fig).stop_patience == 200 == TrainConfig().patience
+    assert get_experiment("4.23", patience=40).train_config().patience == 40  # a given patience wins
+    assert get_experiment("4.7", data="path").stop_patience == 1000
+    with pytest.raises(ValueError, match="train.patience"):
+        get_experiment("4.23", patience=0)
+
+
 def test_accuracy_and_masks():
     truth = np.zeros((4, 4), dtype=bool)
     truth[1] = True
@@ -366,3 +380,13 @@ def test_a_constant_map_scores_its_majority_share_plain_and_half_balanced():
     assert balanced_accuracy(nothing, truth) == 0.5 and balanced_accuracy(-nothing, truth) == 0.5
     assert constant_map_accuracy(~truth) == pytest.approx(0.89)
     assert constant_map_accuracy(np.zeros((3, 3), bool)) == 1.0
+
+
+def test_learning_bench_quick_reports_the_three_runs():
+    from msslam_teach.bench import bench_learning
+
+    out = bench_learning.run(quick=True)
+    assert out["early_stopped_epochs"] < 1000 and out["early_stopped_balanced_accuracy"] >= 0.97
+    assert out["forced_epochs"] == 100 and out["forced_100_epochs_seconds"] > 0
+    assert out["path_1d_epochs"] == 100 and 0 <= out["path_1d_best_epoch"] <= 100
+    assert 0.5 < out["path_1d_crossings_accuracy"] <= 1.0

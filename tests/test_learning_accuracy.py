@@ -39,13 +39,26 @@ def test_bin_fails_on_the_rotated_map():
 
 
 def test_1d_bins_on_path_data_with_both_noises():
-    # one seed of five: over seeds 0-4 the crossings accuracy is 93% on average,
-    # from 84% (seed 0) to 98%; the full budget is in the chapter's table
+    # one seed of five, on a shortened patience; seed 0 with the whole budget is the next test
     r = run_experiment("4.23", seed=1, patience=60)
     assert abs(np.degrees(r.angle) % 180 - 90) > 89  # line tracking found θ ≈ 0 (mod 180°)
     assert r.accuracy["crossings"] >= 0.9
     # a 1-D map is the same along every joist: all columns of the grid agree
     assert np.allclose(r.predicted, r.predicted[:, :1])
+
+
+def test_1d_bins_train_past_their_plateau_and_beat_2d_bins_on_fig_4_23_seed_0():
+    # seed 0 is the run a 200-epoch patience stopped at epoch 204 with the weights of epoch 4
+    # (84.0% near the crossings); path data now train the whole 1,000-epoch budget
+    one = run_experiment("4.23", seed=0)
+    assert one.train.epochs == 1000 and not one.train.stopped_early
+    assert one.train.best_epoch > 200
+    assert one.accuracy["crossings"] >= 0.9
+    # 2-D bins keep an early epoch: their validation error rises afterwards (they fit the noise)
+    two = run_experiment("4.23", seed=0, encoding="bin")
+    assert two.train.best_epoch < 100
+    assert two.curve[-1, 1] > two.curve[two.train.best_epoch, 1] + 0.05
+    assert one.accuracy["crossings"] > two.accuracy["crossings"]
 
 
 def test_1d_beats_2d_bins_on_the_rotated_map():

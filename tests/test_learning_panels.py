@@ -35,6 +35,11 @@ def test_panel_trains_once_per_setting_and_draws_three_panels():
     assert again is run  # cached
     _, path_run = joist_panel(encoding="bin1d", data="path", samples=600, pos_noise=0.5, sensor_noise=0.2, seed=3, max_epochs=4, patience=4)
     assert path_run.angle_info["source"] == "line tracking"
+    # without a patience the widget's rule applies: path data train the whole budget, random data stop early
+    _, whole = joist_panel(encoding="bin1d", data="path", samples=600, pos_noise=0.5, sensor_noise=0.2, seed=3, max_epochs=7)
+    _, early = joist_panel(encoding="bin", samples=600, seed=3, max_epochs=7)
+    assert whole.experiment.stop_patience == 7 and whole.train.epochs == 7 and not whole.train.stopped_early
+    assert early.experiment.stop_patience == joist_panels.WIDGET_PATIENCE
     plt.close("all")
 
 

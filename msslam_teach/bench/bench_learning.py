@@ -6,7 +6,11 @@ stopping (the thesis' setting, and the Must-show: under 20 s on two cores).
 A second figure times a run forced to all 1,000 epochs (patience larger than
 the limit), the worst case of the same training; ``quick`` forces 100.
 Both record plain and balanced grid accuracy (the balanced one decides, see
-:mod:`msslam_teach.learning.experiments`).
+:mod:`msslam_teach.learning.experiments`). A third times the Fig. 4.23 run
+(1-D bins on noisy path data), which always trains the whole budget because
+path experiments do not stop early
+(:attr:`~msslam_teach.learning.experiments.JoistExperiment.stop_patience`);
+``quick`` caps it at 100 epochs.
 """
 
 from __future__ import annotations
@@ -41,4 +45,11 @@ def run(quick: bool = False) -> dict:
     out["forced_epochs"] = full.train.epochs
     out["forced_ms_per_epoch"] = 1000.0 * full.train.seconds / max(1, full.train.epochs)
     out["forced_balanced_accuracy"] = full.accuracy["balanced"]
+    cpu0 = time.process_time()
+    path = run_experiment("4.23", seed=0, **({"max_epochs": 100} if quick else {}))
+    out["path_1d_seconds"] = path.train.seconds
+    out["path_1d_cpu_seconds"] = time.process_time() - cpu0
+    out["path_1d_epochs"] = path.train.epochs
+    out["path_1d_best_epoch"] = path.train.best_epoch
+    out["path_1d_crossings_accuracy"] = path.accuracy["crossings"]
     return out

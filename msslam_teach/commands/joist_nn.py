@@ -24,7 +24,7 @@ def add_arguments(p):
     p.add_argument("--optimizer", choices=OPTIMIZERS, help="sgd (with momentum) or adam (default sgd)")
     p.add_argument("--learning-rate", type=float, metavar="LR", help="step size (default 0.1 for sgd, 0.01 for adam)")
     p.add_argument("--max-epochs", type=int, metavar="E", help="upper limit on epochs (default 1000)")
-    p.add_argument("--patience", type=int, metavar="E", help="early-stopping patience in epochs (default 200)")
+    p.add_argument("--patience", type=int, metavar="E", help="early-stopping patience in epochs (default: 200 for random data; path data train the whole --max-epochs budget and keep the best validation epoch)")
     p.add_argument("--angle", choices=("given", "estimate"), help="bin1d joist angle: the map's, or estimated by line tracking")
     p.add_argument("--seed", type=int, default=None, help="random seed (default: the figure's, else 0)")
     p.add_argument("--seeds", type=int, metavar="K", help="run K seeds from --seed and report mean, min and max")

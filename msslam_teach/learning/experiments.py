@@ -65,8 +65,12 @@ class JoistExperiment:
     angle : str
         For ``bin1d``: ``given`` (the map's true joist angle) or
         ``estimate`` (line tracking on the readings, §4.3.4).
-    optimizer, learning_rate, batch_size, max_epochs, patience :
+    optimizer, learning_rate, batch_size, max_epochs :
         Training settings (see :class:`~msslam_teach.learning.network.TrainConfig`).
+    patience : int or None
+        Early-stopping patience in epochs; None (the default) picks it from
+        the data, see :attr:`stop_patience`: 200 (``TrainConfig``'s) for
+        random data, the whole ``max_epochs`` budget for path data.
     seed : int
         Default seed (data, split and network initialisation).
     cover_radius, crossing_radius : float
@@ -88,7 +92,7 @@ class JoistExperiment:
     learning_rate: float | None = None
     batch_size: int = 64
     max_epochs: int = 1000
-    patience: int = 200
+    patience: int | None = None
     seed: int = 0
     cover_radius: float = 2.0
     crossing_radius: float = 3.0
@@ -115,18 +119,44 @@ class JoistExperiment:
                 raise ValueError(f"experiment.{name} must be a finite number >= 0, got {v!r}")
         self.train_config()  # validates the training fields
 
+    @property
+    def stop_patience(self) -> int:
+        """The patience training uses: the given one, else one chosen by the kind of data.
+
+        Random data (2,000 readings spread over the room, §4.3.1) keep
+        ``TrainConfig``'s 200 epochs. Path data (§4.3.3) train the whole
+        ``max_epochs`` budget and keep the weights of the best validation
+        epoch: the readings bunch along the path and carry position and
+        sensor noise, so the validation error (300 noisy readings) falls to
+        the noise floor within a few epochs and then only jitters about it.
+        A network that cannot overfit, like the 1-D bins of Fig. 4.23, goes
+        on shaping the joist edges for hundreds of epochs without the
+        validation error showing it, and a 200-epoch window stopped it at
+        epoch 204 with the weights of epoch 4 (seed 0: 84% near the
+        crossings, 90% with the whole budget). A network that overfits,
+        like 2-D bins on the same data, still keeps its early best epoch:
+        its validation error rises afterwards, which is what early stopping
+        is for.
+        """
+        if self.patience is not None:
+            return self.patience  # TrainConfig checks it
+        return int(self.max_epochs) if self.data == "path" else TrainConfig().patience
+
     def train_config(self, seed: int | None = None) -> TrainConfig:
         return TrainConfig(
             optimizer=self.optimizer,
             learning_rate=self.learning_rate,
             batch_size=self.batch_size,
             max_epochs=self.max_epochs,
-            patience=self.patience,
+            patience=self.stop_patience,
             seed=int(self.seed if seed is None else seed),
         )
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """The fields, with ``patience`` resolved to the :attr:`stop_patience` in use."""
+        d = asdict(self)
+        d["patience"] = self.stop_patience
+        return d
 
 
 def _fig(figure, encoding, map="default", data="random", note="", **kw):

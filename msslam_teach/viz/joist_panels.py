@@ -19,6 +19,8 @@ from msslam_teach.learning.experiments import JoistExperiment, JoistRun, run_exp
 
 # Settings the widget trains with: the full limits of the thesis would take
 # half a minute per change on a shared laptop, these take a few seconds.
+# Path data train the whole (short) budget, as every path experiment does
+# (JoistExperiment.stop_patience); the patience applies to random data.
 WIDGET_EPOCHS = 300
 WIDGET_PATIENCE = 60
 
@@ -116,9 +118,12 @@ def _cached_run(encoding, map_name, data, pos_noise, sensor_noise, samples, opti
     return run_experiment(exp, seed=int(seed))
 
 
-def joist_panel(encoding="bin", map="default", data="random", pos_noise=0.0, sensor_noise=0.0, samples=2000, optimizer="sgd", seed=0, max_epochs=WIDGET_EPOCHS, patience=WIDGET_PATIENCE):
+def joist_panel(encoding="bin", map="default", data="random", pos_noise=0.0, sensor_noise=0.0, samples=2000, optimizer="sgd", seed=0, max_epochs=WIDGET_EPOCHS, patience=None):
     """Train (or reuse) one network for these settings and draw it.
 
+    ``patience`` None: :data:`WIDGET_PATIENCE` epochs for random data, the
+    whole ``max_epochs`` for path data (see
+    :attr:`~msslam_teach.learning.experiments.JoistExperiment.stop_patience`).
     The 1-D encoding estimates the joist angle by line tracking where the
     data allow it (path data on the default map, whose route follows a
     joist) and uses the map's angle otherwise. Runs are cached, so moving a
@@ -128,17 +133,19 @@ def joist_panel(encoding="bin", map="default", data="random", pos_noise=0.0, sen
     -------
     (Figure, JoistRun)
     """
+    if patience is None:
+        patience = max_epochs if data == "path" else WIDGET_PATIENCE
     run = _cached_run(encoding, map, data, round(float(pos_noise), 3), round(float(sensor_noise), 3), int(samples), optimizer, int(seed), int(max_epochs), int(patience))
     return plot_run(run, mask="crossings" if data == "path" else None), run
 
 
-def joist_widget(max_epochs: int = WIDGET_EPOCHS, patience: int = WIDGET_PATIENCE):
+def joist_widget(max_epochs: int = WIDGET_EPOCHS, patience: int | None = None):
     """ipywidgets controls over :func:`joist_panel` (encoding, map, data, noise, samples, optimizer).
 
     Every control has ``continuous_update=False`` (or is a drop-down), so a
     network is trained only when a value is let go. Returns the
     ``ipywidgets.interactive``; ``.children`` holds the controls and
-    ``.result`` the last figure.
+    ``.result`` the last figure. ``patience`` as in :func:`joist_panel`.
     """
     import ipywidgets as widgets
     import matplotlib.pyplot as plt
