@@ -155,3 +155,29 @@ def test_laps_add_readings_and_the_first_lap_is_the_one_lap_run():
     assert np.allclose(laps.ir_only.truth[64:], one.ir_only.truth)
     with pytest.raises(ValueError, match="laps must be"):
         train_joist_map_from_slam(1, samples=10, train_config=cfg, laps=0)
+
+
+def test_a_new_drive_compares_on_fresh_noise_and_the_same_drive_reuses_the_training_noise():
+    from msslam_teach.slam.training import new_drive_seed
+
+    cfg = TrainConfig(seed=2, max_epochs=30, threads=1)
+    same = train_joist_map_from_slam(2, samples=400, train_config=cfg)
+    new = train_joist_map_from_slam(2, samples=400, train_config=cfg, drive="new")
+    # same drive: the comparison is the training drive itself
+    assert same.compared is same.ir_only
+    assert same.metrics["mse_ir_only"] == same.metrics["mse_training_drive"]
+    # the training half is identical either way (same seed, same draw, same network)
+    np.testing.assert_array_equal(new.ir_only.estimates, same.ir_only.estimates)
+    np.testing.assert_array_equal(new.samples.xy, same.samples.xy)
+    assert new.metrics["mse_training_drive"] == same.metrics["mse_training_drive"]
+    # the new drive retraces the route with other encoder noise: same truth, other estimates
+    assert new.compared is not new.ir_only
+    np.testing.assert_allclose(new.compared.truth, same.ir_only.truth)
+    assert not np.allclose(new.compared.estimates, same.ir_only.estimates)
+    assert new.metrics["mse_ir_only"] != new.metrics["mse_training_drive"]
+    # and the learned-map rerun drives with the new drive's noise: its first step's
+    # odometry matches the new IR-only run, not the training drive
+    assert new_drive_seed(2) != 2 and new_drive_seed(2) == new_drive_seed(2)
+    assert not np.allclose(new.with_map.estimates[:3], same.with_map.estimates[:3])
+    with pytest.raises(ValueError, match="drive must be one of same, new"):
+        train_joist_map_from_slam(2, samples=10, train_config=cfg, drive="tomorrow")

@@ -191,7 +191,10 @@ class TrainingResult:
     with_map : RunResult
         The rerun with IR and the learned map (Fig. 6.13).
     metrics : dict
-        ``mse_ir_only``, ``mse_learned``, ``max_ir_only``, ``max_learned``,
+        ``mse_ir_only``, ``mse_learned``, ``max_ir_only``, ``max_learned``
+        (IR only is the ``compared`` run, the one with the same noise as
+        the rerun), ``mse_training_drive`` (the IR-only drive that
+        collected the data),
         ``map_accuracy`` (sign agreement with the true joist map over the
         room's 1-in cells), ``map_balanced_accuracy`` (the mean of the
         agreement on joist cells and on gap cells: 0.5 for a constant map),
@@ -208,6 +211,9 @@ class TrainingResult:
     angle_estimated: bool
     with_map: object
     metrics: dict = field(default_factory=dict)
+    compared: object = None
+    """The IR-only run the rerun is compared with: ``ir_only`` itself
+    (``drive="same"``), or an IR-only run of the second drive (``new``)."""
 
 
 class RoomClippedMap:
@@ -225,6 +231,16 @@ class RoomClippedMap:
 
     def predict(self, xy) -> np.ndarray:
         return self.joist_map.predict(np.clip(np.asarray(xy, dtype=float), 0.0, self.high))
+
+
+TRAINING_DRIVES = ("same", "new")
+
+
+def new_drive_seed(seed: int) -> int:
+    """The simulator seed of the second drive for ``seed`` (``drive="new"``): a
+    child of ``seed``'s seed sequence, so it shares no random stream with
+    the drive that collected the data."""
+    return int(np.random.SeedSequence(int(seed)).spawn(4)[3].generate_state(1, dtype=np.uint32)[0])
 
 
 def _slam_run(world, seed, sensors, config, noise, sensor_options=None, hooks=None):
@@ -253,7 +269,8 @@ def repeat_route(world, laps: int):
 
 def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100, samples: int = 2000, angle: float | None = None,
                               train_config=None, noise: NoiseConfig | None = None, fusion: str = "product", learned_sigma: float = 0.5,
-                              draw: str = "steps", likelihood: str = "gaussian", laps: int = 1, progress: bool = False) -> TrainingResult:
+                              draw: str = "steps", likelihood: str = "gaussian", laps: int = 1, drive: str = "same",
+                              progress: bool = False) -> TrainingResult:
     """The whole of thesis §6.3 for one seed: IR-only SLAM → roulette draw → 1-D bin network → rerun.
 
     Parameters
@@ -296,12 +313,25 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
         the comparison (same seed, same noise: the filter is causal, so its
         first-lap estimates are the one-lap run's), and the rerun with the
         learned map drives one lap; more laps only add readings.
+    drive : str
+        Which drive the learned map is tried on. ``same`` (the thesis' "the
+        same simulation was re-run"): the rerun sees the very noise of the
+        drive that collected the data, and the IR-only run it is compared
+        with is that drive. ``new``: the map is used on a second drive of
+        the route with noise of its own (a robot that learned its floor
+        yesterday), and the comparison is IR only against IR + learned map
+        on that second drive, both with the same noise. On the same drive
+        the map's error and the filter's error are the same error, so the
+        map can only confirm where the IR-only filter already believed it
+        was; on a new drive its error is independent of the filter's.
     progress : bool
         tqdm bar while training.
     """
     from msslam_teach.learning import Bin1DEncoding, JoistSamples, TrainConfig, estimate_joist_angle, fit_joist_map
 
     world = load_map(map)
+    if drive not in TRAINING_DRIVES:
+        raise ValueError(f"drive must be one of {', '.join(TRAINING_DRIVES)}, got {drive!r}")
     if isinstance(laps, bool) or not isinstance(laps, (int, np.integer)) or laps < 1:
         raise ValueError(f"laps must be a whole number >= 1, got {laps!r}")
     noise = noise or NoiseConfig()
@@ -322,7 +352,12 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
     rerun_options = {"joist_map": RoomClippedMap(joist_map, world.size), "joist_likelihood": likelihood}
     if likelihood != "mixture":
         rerun_options["joist"] = {"sigma": float(learned_sigma)}
-    with_map = _slam_run(world, seed, ("ir", "joist"), config, noise, sensor_options=rerun_options)
+    if drive == "same":
+        test_seed, compared = seed, ir_only
+    else:
+        test_seed = new_drive_seed(seed)
+        compared = _slam_run(world, test_seed, ("ir",), config, noise)
+    with_map = _slam_run(world, test_seed, ("ir", "joist"), config, noise, sensor_options=rerun_options)
     from msslam_teach.learning.learned_map import grid_centres
 
     centres, shape = grid_centres(world.size)
@@ -332,9 +367,9 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
     predicted = joist_map.predict(centres)
     accuracy = float(np.mean((predicted > 0) == truth_map))
     lap = len(with_map.estimates)
-    if laps > 1 and not np.allclose(ir_only.truth[:lap], with_map.truth):
+    if not np.allclose(compared.truth[:lap], with_map.truth):
         raise ValueError("the multi-lap run's first lap does not retrace the one-lap route")
-    m0, m1 = trajectory_metrics(ir_only.estimates[:lap], ir_only.truth[:lap]), trajectory_metrics(with_map.estimates, with_map.truth)
+    m0, m1 = trajectory_metrics(compared.estimates[:lap], compared.truth[:lap]), trajectory_metrics(with_map.estimates, with_map.truth)
     metrics = {
         "mse_ir_only": m0["mse"],
         "max_ir_only": m0["max_error"],
@@ -346,8 +381,9 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
         "angle": float(angle),
         "training_seconds": float(train.seconds),
         "epochs": int(train.epochs),
+        "mse_training_drive": trajectory_metrics(ir_only.estimates[:lap], ir_only.truth[:lap])["mse"],
     }
-    return TrainingResult(ir_only, data, joist_map, train, float(angle), estimated, with_map, metrics)
+    return TrainingResult(ir_only, data, joist_map, train, float(angle), estimated, with_map, metrics, compared)
 
 
 @dataclass(frozen=True)
@@ -362,10 +398,12 @@ class TrainingTask:
     learned_sigma: float = 0.5
     likelihood: str = "gaussian"
     laps: int = 1
+    drive: str = "same"
 
     def __call__(self, seed: int) -> dict:
         from msslam_teach.learning import TrainConfig
 
         res = train_joist_map_from_slam(seed, self.map, self.particles, self.samples, train_config=TrainConfig(seed=int(seed), max_epochs=self.max_epochs, threads=1),
-                                        learned_sigma=self.learned_sigma, draw=self.draw, likelihood=self.likelihood, laps=self.laps)
+                                        learned_sigma=self.learned_sigma, draw=self.draw, likelihood=self.likelihood, laps=self.laps,
+                                        drive=self.drive)
         return dict(res.metrics)
