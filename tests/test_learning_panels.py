@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 import numpy as np
+import pytest
 
 from msslam_teach.learning import uniform_samples
 from msslam_teach.viz import joist_panels
-from msslam_teach.viz.joist_panels import joist_panel, joist_widget, plot_joist_map, plot_joist_samples, plot_learning_curve
+from msslam_teach.viz.joist_panels import joist_panel, joist_widget, plot_joist_map, plot_joist_samples, plot_learning_curve, plot_validation_curves
 from msslam_teach.world.builtin import builtin_map
 
 
@@ -23,6 +24,19 @@ def test_plain_plots_draw_what_they_are_given():
     ax = plot_learning_curve(curve, best_epoch=20)
     assert len(ax.lines) == 4  # train, validation, test, best epoch
     np.testing.assert_allclose(ax.lines[0].get_ydata(), curve[:, 0])
+    rising = np.column_stack([np.r_[1.0, np.linspace(0.3, 0.5, 60)]] * 3)
+    flat = np.column_stack([np.r_[1.0, 0.3 + 0.01 * np.sin(np.arange(60))]] * 3)
+    ax = plot_validation_curves([flat, rising], [40, 1], ["1-D", "2-D"], smooth=10, stop_epoch=30)
+    raw, mean, best = ax.lines[3:6]  # the second run's raw curve, moving average and best-epoch dot
+    np.testing.assert_allclose(raw.get_ydata(), rising[:, 1])
+    np.testing.assert_allclose(mean.get_ydata(), np.convolve(rising[:, 1], np.ones(10) / 10, mode="valid"))
+    assert list(best.get_xdata()) == [1] and list(best.get_ydata()) == [rising[1, 1]]
+    assert list(ax.lines[6].get_xdata()) == [30, 30]  # the stop line
+    assert ax.get_ylim()[1] < 1.0  # scaled to the trained epochs, not the untrained epoch 0
+    with pytest.raises(ValueError, match="one best epoch and one label"):
+        plot_validation_curves([flat], [1, 2], ["x"])
+    with pytest.raises(ValueError, match="smooth"):
+        plot_validation_curves([flat], [1], ["x"], smooth=0)
     plt.close("all")
 
 

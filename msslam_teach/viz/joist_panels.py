@@ -87,6 +87,51 @@ def plot_learning_curve(curve, best_epoch: int | None = None, ax=None, title: st
     return ax
 
 
+def plot_validation_curves(curves, best_epochs, labels, ax=None, smooth: int = 25, stop_epoch: int | None = None, title: str | None = "validation error"):
+    """Validation error per epoch of several runs, with each run's best epoch (early stopping, thesis §4.3.1).
+
+    Parameters
+    ----------
+    curves : sequence of (E_i, 3) arrays
+        Learning curves (train, validation, test MSE per epoch), as in
+        :attr:`~msslam_teach.learning.network.TrainResult.curve`.
+    best_epochs : sequence of int
+        The epoch whose weights each run kept; marked with a dot.
+    labels : sequence of str
+    smooth : int
+        Width (epochs) of a moving average drawn over the raw curve, whose
+        epoch-to-epoch jitter hides the trend on noisy data; 1 draws the raw
+        curve only.
+    stop_epoch : int or None
+        Where a shorter patience stopped training, drawn as a vertical line.
+    """
+    ax = _axes(ax, figsize=(6, 3.8))
+    if not (len(curves) == len(best_epochs) == len(labels)):
+        raise ValueError(f"plot_validation_curves needs one best epoch and one label per curve, got {len(curves)} curves, {len(best_epochs)} best epochs, {len(labels)} labels")
+    if isinstance(smooth, bool) or not isinstance(smooth, (int, np.integer)) or smooth < 1:
+        raise ValueError(f"smooth must be a whole number of epochs >= 1, got {smooth!r}")
+    colors = ("tab:purple", "tab:orange", "tab:green", "tab:blue")
+    for i, (curve, best, label) in enumerate(zip(curves, best_epochs, labels)):
+        val = np.asarray(curve, dtype=float)[:, 1]
+        color = colors[i % len(colors)]
+        epochs = np.arange(len(val))
+        ax.plot(epochs, val, color=color, lw=0.6, alpha=0.35 if smooth > 1 else 1.0)
+        if smooth > 1 and len(val) >= smooth:
+            ax.plot(epochs[smooth - 1:], np.convolve(val, np.ones(smooth) / smooth, mode="valid"), color=color, lw=1.8, label=f"{label} ({smooth}-epoch mean)")
+        ax.plot([best], [val[best]], "o", color=color, ms=6, label=f"{label}: best epoch {best}")
+    if stop_epoch is not None:
+        ax.axvline(stop_epoch, color="gray", ls="--", label=f"early stopping ended at epoch {stop_epoch}")
+    # epoch 0 (the untrained network) is far above the rest; scale to the trained epochs
+    rest = np.concatenate([np.asarray(c, dtype=float)[1:, 1] for c in curves if len(c) > 1] or [np.ones(1)])
+    ax.set_ylim(0.95 * np.nanmin(rest), 1.05 * np.nanpercentile(rest, 99))
+    ax.set_xlabel("epoch")
+    ax.set_ylabel("validation mean squared error")
+    ax.legend(fontsize=8)
+    if title:
+        ax.set_title(title)
+    return ax
+
+
 def plot_run(run: JoistRun, axes=None, mask: str | None = None):
     """Data, learned map and learning curve of one :class:`JoistRun` in three panels."""
     import matplotlib.pyplot as plt
