@@ -80,7 +80,7 @@ def _scan_xy(scan: RangeScan):
     # a jump: far more than the beam spacing and the range noise explain
     jump = step > np.maximum(4.0, 4.0 * np.minimum(r[:-1], r[1:]) * spacing)
     if not every:  # a run also ends where out-of-range beams were left out
-        beam = np.flatnonzero(ok)
+        beam = ok.nonzero()[0]
         jump |= (beam[1:] - beam[:-1]) > 1
     run = np.zeros(len(x), dtype=np.intp)
     np.cumsum(jump, out=run[1:])
@@ -163,7 +163,7 @@ def _fit_lines(x, y, a, b):
     ----------
     x, y : (N,) ndarray
         Point coordinates (in).
-    a, b : (L,) int ndarray
+    a, b : sequence of int, length L
         First and last index of each range (inclusive; ranges may share ends).
 
     Returns
@@ -171,10 +171,15 @@ def _fit_lines(x, y, a, b):
     cx, cy, dx, dy : (L,) ndarray
         Centroid and unit direction of each range's total-least-squares line.
     """
-    n = b - a + 1
-    seg = np.repeat(np.arange(len(a)), n)
-    idx = np.arange(seg.size) + np.repeat(a - (np.cumsum(n) - n), n)  # the ranges' indices, concatenated
-    px, py = x[idx], y[idx]
+    n = np.array([hi - lo + 1 for lo, hi in zip(a, b)])
+    if len(n) == 1:  # one range: its samples are a slice
+        px, py = x[a[0] : b[0] + 1], y[a[0] : b[0] + 1]
+        seg = np.zeros(n[0], dtype=np.intp)
+    else:  # the ranges' samples, concatenated
+        px = np.concatenate([x[lo : hi + 1] for lo, hi in zip(a, b)])
+        py = np.concatenate([y[lo : hi + 1] for lo, hi in zip(a, b)])
+        seg = np.repeat(np.arange(len(n)), n)
+    # segment-wise sums by bincount (in sample order within each range)
     cx = np.bincount(seg, px) / n
     cy = np.bincount(seg, py) / n
     qx, qy = px - cx[seg], py - cy[seg]
@@ -184,23 +189,25 @@ def _fit_lines(x, y, a, b):
     return cx, cy, np.cos(phi), np.sin(phi)
 
 
-def _split(x, y, xl, yl, a, b, split_distance, min_points):
+def _split(x, y, a, b, split_distance, min_points):
     """Recursive split of the run ``[a, b]`` (inclusive indices into ``x``, ``y``).
 
-    ``xl``, ``yl`` are the same coordinates as Python lists (cheap scalars).
-
     Returns the pieces as sorted ``(first, last)`` index pairs; neighbouring
-    pieces share their end sample.
+    pieces share their end sample. A run of a few hundred samples splits
+    into a handful of pieces, so the cost is NumPy call overhead: each
+    piece is tested with a few in-place array operations on a slice, its
+    chord's ends read as Python floats.
     """
     stack, done = [(a, b)], []
     edge = min_points - 1  # candidate split samples: not within min_points of an end
+    item_x, item_y = x.item, y.item
     while stack:
         a, b = stack.pop()
         if b - a + 1 < 2 * min_points:
             done.append((a, b))
             continue
-        xa, ya = xl[a], yl[a]
-        chx, chy = xl[b] - xa, yl[b] - ya
+        xa, ya = item_x(a), item_y(a)
+        chx, chy = item_x(b) - xa, item_y(b) - ya
         length = math.hypot(chx, chy)
         lo, hi = a + edge, b - edge + 1
         # distances of the candidate samples only, from the chord a-b
@@ -208,10 +215,14 @@ def _split(x, y, xl, yl, a, b, split_distance, min_points):
         if length < 1e-9:
             d = np.hypot(rx, ry)
         else:
-            d = np.abs(rx * chy - ry * chx) / length
+            d = rx
+            d *= chy
+            ry *= chx
+            d -= ry
+            np.abs(d, out=d)
+            d /= length
         k = int(d.argmax())
-        best = d[k]
-        if best > split_distance:
+        if d.item(k) > split_distance:
             k += lo
             stack.append((k, b))
             stack.append((a, k))
@@ -231,26 +242,25 @@ def _sm_corners(x, y, run, threshold, split_distance, min_points, min_length):
     fits are done at once (:func:`_fit_lines`): on a scan of a few hundred
     samples the cost is NumPy call overhead, not arithmetic.
     """
-    if len(x) == 0:
+    n = len(x)
+    if n == 0:
         return np.zeros((0, 2))
-    xl, yl = x.tolist(), y.tolist()
-    cut = np.flatnonzero(np.diff(run)) + 1
-    starts = [0] + cut.tolist()
-    ends = cut.tolist() + [len(x)]
+    cut = ((run[1:] != run[:-1]).nonzero()[0] + 1).tolist()
     pieces = []  # (first, last) over all runs, in scan order
     runs = []  # run number of each piece
-    for r, (s, e) in enumerate(zip(starts, ends)):  # a few runs per scan
+    for r, (s, e) in enumerate(zip([0] + cut, cut + [n])):  # a few runs per scan
         if e - s < 2 * min_points:
             continue
-        got = _split(x, y, xl, yl, s, e - 1, split_distance, min_points)
+        got = _split(x, y, s, e - 1, split_distance, min_points)
         pieces += got
         runs += [r] * len(got)
     if not pieces:
         return np.zeros((0, 2))
+    item_x, item_y = x.item, y.item
     # a piece makes a line if it has enough samples and is long enough
-    ok = [pb - pa + 1 >= min_points and math.hypot(xl[pb] - xl[pa], yl[pb] - yl[pa]) >= min_length for pa, pb in pieces]
+    ok = [pb - pa + 1 >= min_points and math.hypot(item_x(pb) - item_x(pa), item_y(pb) - item_y(pa)) >= min_length for pa, pb in pieces]
     lines = [pc for pc, good in zip(pieces, ok) if good]
-    fits = iter(np.column_stack(_fit_lines(x, y, *np.array(lines).T)).tolist() if lines else ())
+    fits = iter(np.column_stack(_fit_lines(x, y, *zip(*lines))).tolist() if lines else ())
     corners = []
     # merge: neighbouring lines of a run that are nearly collinear become one
     merged, spans, owner = [], [], []
@@ -275,8 +285,8 @@ def _sm_corners(x, y, run, threshold, split_distance, min_points, min_length):
         c1x, c1y, d1x, d1y = l1
         c2x, c2y, d2x, d2y = l2
         # orient both directions away from the shared end
-        e1x, e1y = xl[spans[i][1]], yl[spans[i][1]]
-        s2x, s2y = xl[spans[i + 1][0]], yl[spans[i + 1][0]]
+        e1x, e1y = item_x(spans[i][1]), item_y(spans[i][1])
+        s2x, s2y = item_x(spans[i + 1][0]), item_y(spans[i + 1][0])
         if (e1x - c1x) * d1x + (e1y - c1y) * d1y > 0:
             d1x, d1y = -d1x, -d1y
         if (s2x - c2x) * d2x + (s2y - c2y) * d2y < 0:
