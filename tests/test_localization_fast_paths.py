@@ -84,3 +84,21 @@ def test_generation_with_every_particle_on_one_heading():
     assert spread == 0.0 and headings.shape == (1,) and abs(headings[0] - theta) < 1e-12
     poses = pf.generate(Scan((Reading("joist", 0.0, 1.0),)), 50)
     assert np.all(np.isfinite(poses)) and np.allclose(poses[:, 2], theta)
+
+
+def test_cloud_likelihood_given_the_total_and_no_nan_is_the_same_number():
+    """The filter scores one cloud against several sensors: the weight total and the
+    NaN check it already has give the very same score as looking again."""
+    from msslam_teach.localization.kidnap import cloud_likelihood
+
+    rng = np.random.default_rng(3)
+    w = rng.random(257)
+    w /= w.sum()
+    lk = rng.random(257) * 0.7 + 0.02
+    plain = cloud_likelihood(w, lk)
+    assert plain == cloud_likelihood(w, lk, w.sum(), True) == cloud_likelihood(w, lk, total=w.sum())
+    assert plain == pytest.approx(float(np.sum(w * lk)), rel=1e-12)
+    holes = lk.copy()
+    holes[::3] = np.nan  # a sensor with no opinion at some particles is still masked
+    ok = ~np.isnan(holes)
+    assert cloud_likelihood(w, holes, w.sum()) == pytest.approx(float(np.sum(w[ok] * holes[ok]) / w[ok].sum()), rel=1e-12)

@@ -35,3 +35,31 @@ def test_ir_weight_pose_major_equals_pose_minor(pose):
     # the same sums, taken along the other axis: equal up to the order of the additions
     np.testing.assert_allclose(many, few, rtol=1e-12, atol=0)
     assert many[:50].max() > 0.5 > model.config.floor + 1e-9 > many.min() - 1e-9  # the weights vary
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_ir_weight_is_alg4_written_out(seed):
+    """The quadratic form with per-corner constants is Alg. 4's sum of Gaussians along / across each beam."""
+    rng = np.random.default_rng(10 + seed)
+    model = IRCornerModel.from_world(WORLD, NoiseConfig())
+    cfg = model.config
+    corners = rng.uniform(-40, 40, (int(rng.integers(1, 4)), 2))
+    poses = np.column_stack([rng.uniform(0, 100, 60), rng.uniform(0, 100, 60), rng.uniform(-np.pi, np.pi, 60)])
+    poses[:20] = WORLD.start + rng.normal(0, [2, 2, 0.05], (20, 3))
+    got = model._weight_corners(corners, poses)
+    # the module docstring's formula, one (pose, detected corner, map corner) at a time
+    want = np.empty(len(poses))
+    for i, (x, y, th) in enumerate(poses):
+        total = 0.0
+        for cx, cy in corners:
+            d = np.hypot(cx, cy)
+            s_along, s_across = cfg.along0 + cfg.along_slope * d, cfg.across0 + cfg.across_slope * d
+            psi = th + np.arctan2(cy, cx)
+            u, n = np.array([np.cos(psi), np.sin(psi)]), np.array([-np.sin(psi), np.cos(psi)])
+            seen = np.array([x + np.cos(th) * cx - np.sin(th) * cy, y + np.sin(th) * cx + np.cos(th) * cy])
+            for m in model.map_corners:
+                e = seen - m
+                total += np.exp(-0.5 * ((e @ u / s_along) ** 2 + (e @ n / s_across) ** 2))
+        want[i] = cfg.floor + total / len(corners)
+    np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-300)
+    assert got.max() > 0.1 + cfg.floor  # some pose puts a corner near a map corner: not just the floor

@@ -82,7 +82,7 @@ class KidnapConfig:
         object.__setattr__(self, "sensors", tuple(self.sensors))
 
 
-def cloud_likelihood(weights, likelihoods) -> float:
+def cloud_likelihood(weights, likelihoods, total=None, complete=False) -> float:
     """``Σ_i w_i ℓ(x_i)``: how likely the cloud finds a reading (NaN entries skipped).
 
     Parameters
@@ -91,6 +91,12 @@ def cloud_likelihood(weights, likelihoods) -> float:
         Normalised particle weights before this reading.
     likelihoods : (P,) array
         The sensor's likelihood at each particle; NaN = no opinion.
+    total : float, optional
+        ``weights.sum()`` if the caller has it already (one cloud scored
+        against several sensors); it is not checked.
+    complete : bool
+        The caller knows ``likelihoods`` holds no NaN, so it is not looked
+        for again (the particle filter learns it from its own NaN check).
 
     Returns
     -------
@@ -99,9 +105,11 @@ def cloud_likelihood(weights, likelihoods) -> float:
     """
     w = np.asarray(weights, dtype=float)
     lk = np.asarray(likelihoods, dtype=float)
-    low = lk.min() if lk.size else 0.0
-    if low == low:  # the usual case, no NaN (a NaN makes the minimum NaN): no masking needed
-        ws = w.sum()
+    if not complete:
+        low = lk.min() if lk.size else 0.0
+        complete = low == low  # the usual case, no NaN (a NaN makes the minimum NaN): no masking needed
+    if complete:
+        ws = w.sum() if total is None else total
         return weighted_sum(w, lk) / ws if ws > 0 else float("nan")
     ok = ~np.isnan(lk)
     if not ok.any():

@@ -430,7 +430,9 @@ class ParticleFilter:
         kidnapped = False
         if self.detector is not None:
             prior = p.weights()
-            scores = {name: cloud_likelihood(prior, w) for name, w in per.items()}
+            total = prior.sum()  # one cloud, several sensors: its total once
+            counted = self.detector.config.sensors  # the detector ignores the other sensors' scores
+            scores = {name: cloud_likelihood(prior, w, total, name in complete) for name, w in per.items() if name in counted}
             kidnapped = self.detector.update(scores)
             ratio = self.detector.ratio
         # 3-4. fuse and filter the weights (eq. 5.4); all abstain -> unchanged

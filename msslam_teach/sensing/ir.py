@@ -143,35 +143,55 @@ class IRCornerModel(SensorModel):
         c = self.corners(reading)
         return self._weight_corners(c, poses)
 
+    def _form_constants(self, corners):
+        """Per detected corner: ``-1/(2 s_along^2)``, ``-1/(2 s_across^2)``,
+        ``1/s_across^2 - 1/s_along^2`` (K,) and the beam direction ``phi`` (K,).
+
+        The few corners' constants are Python floats (the same IEEE
+        operations as on arrays: ``s**2`` is ``s * s``), not a dozen NumPy
+        calls on arrays of one or two elements.
+        """
+        cfg = self.config
+        ha, hc, dca = [], [], []
+        for d in np.hypot(corners[:, 0], corners[:, 1]).tolist():
+            sa = cfg.along0 + cfg.along_slope * d
+            sc = cfg.across0 + cfg.across_slope * d
+            ia, ic = 1.0 / (sa * sa), 1.0 / (sc * sc)
+            # -0.5 (a ia + b ic) = a (-0.5 ia) + b (-0.5 ic) and -(a (ia - ic)) = a (ic - ia)
+            # exactly (halving and negation commute with rounding)
+            ha.append(-0.5 * ia)
+            hc.append(-0.5 * ic)
+            dca.append(ic - ia)
+        return np.array(ha), np.array(hc), np.array(dca), np.arctan2(corners[:, 1], corners[:, 0])
+
     def _weight_corners(self, c, poses):
         P, K, M = len(poses), len(c), len(self.map_corners)
         if K == 0 or M == 0:
             return np.full(P, np.nan)
-        sa, sc, phi = self._sigmas(c)
-        ia, ic = 1.0 / sa**2, 1.0 / sc**2  # (K,)
-        # -0.5 (a ia + b ic) = a (-0.5 ia) + b (-0.5 ic) and -(a (ia - ic)) = a (ic - ia)
-        # exactly (halving and negation commute with rounding), on (K,) instead of (B, K)
-        ha, hc, dca = -0.5 * ia, -0.5 * ic, ic - ia
+        ha, hc, dca, phi = self._form_constants(c)
         mx, my = self.map_corners[:, 0], self.map_corners[:, 1]
+        cx, cy = c[None, :, 0], c[None, :, 1]
         pose_major = P >= _POSE_MAJOR
-        out = np.empty(P)
         chunk = _CHUNK_POSE_MAJOR if pose_major else _CHUNK
         block = max(1, chunk // (K * M))
+        out = np.empty(P) if P > block else None
         for lo in range(0, P, block):  # blocks of poses, to bound memory
             p = poses[lo : lo + block]
             th = p[:, 2:3]
             cos, sin = np.cos(th), np.sin(th)
-            wx = p[:, 0:1] + cos * c[None, :, 0] - sin * c[None, :, 1]  # (B, K)
-            wy = p[:, 1:2] + sin * c[None, :, 0] + cos * c[None, :, 1]
-            psi = th + phi[None, :]
-            ux, uy = np.cos(psi), np.sin(psi)
+            wx = p[:, 0:1] + cos * cx - sin * cy  # (B, K)
+            wy = p[:, 1:2] + sin * cx + cos * cy
+            psi = th + phi
+            u = np.stack([np.cos(psi), np.sin(psi)])  # (2, B, K): ux, uy
             # (e.u / s_along)^2 + (e.n / s_across)^2 as the quadratic form
             # qxx ex^2 + 2 qxy ex ey + qyy ey^2: its (B, K) coefficients are
             # cheap, and the (B, K, M) work shrinks to a few products
-            uxx, uyy = ux * ux, uy * uy
-            qxx = uxx * ha + uyy * hc
-            qxy = ux * uy * dca  # -0.5 * 2 (ia - ic)
-            qyy = uyy * ha + uxx * hc
+            qxy = u[0] * u[1]
+            qxy *= dca  # -0.5 * 2 (ia - ic)
+            u *= u  # ux^2, uy^2
+            uh, uc = u * ha, u * hc
+            qxx = uh[0] + uc[1]  # ux^2 ha + uy^2 hc
+            qyy = uh[1] + uc[0]  # uy^2 ha + ux^2 hc
             if pose_major:
                 # (K, M, B): every array operation runs along the poses (long,
                 # contiguous) instead of along the M map corners (a dozen)
@@ -191,11 +211,13 @@ class IRCornerModel(SensorModel):
             ey *= qyy
             g += ey
             g = _exp_in_place(g)
-            if pose_major:
-                out[lo : lo + block] = g.reshape(K * M, -1).sum(axis=0) / K
-            else:
-                out[lo : lo + block] = g.sum(axis=(1, 2)) / K
-        return self.config.floor + out
+            w = g.reshape(K * M, -1).sum(axis=0) if pose_major else g.sum(axis=(1, 2))
+            w /= K
+            w += self.config.floor
+            if out is None:
+                return w
+            out[lo : lo + block] = w
+        return out
 
     # -- the probability map ----------------------------------------------
     def likelihood_grid(self, reading, grid: GridSpec, heading: float | None = None) -> np.ndarray:
