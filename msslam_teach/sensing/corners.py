@@ -76,9 +76,14 @@ def _scan_xy(scan: RangeScan):
     if len(x) == 0:
         return x, y, np.zeros(0, dtype=int)
     step = np.hypot(x[1:] - x[:-1], y[1:] - y[:-1])
-    spacing = np.abs(a[1:] - a[:-1])
+    spacing = a[1:] - a[:-1]
+    np.abs(spacing, out=spacing)
     # a jump: far more than the beam spacing and the range noise explain
-    jump = step > np.maximum(4.0, 4.0 * np.minimum(r[:-1], r[1:]) * spacing)
+    limit = np.minimum(r[:-1], r[1:])
+    limit *= 4.0
+    limit *= spacing
+    np.maximum(limit, 4.0, out=limit)
+    jump = step > limit
     if not every:  # a run also ends where out-of-range beams were left out
         beam = ok.nonzero()[0]
         jump |= (beam[1:] - beam[:-1]) > 1
@@ -260,7 +265,7 @@ def _sm_corners(x, y, run, threshold, split_distance, min_points, min_length):
     # a piece makes a line if it has enough samples and is long enough
     ok = [pb - pa + 1 >= min_points and math.hypot(item_x(pb) - item_x(pa), item_y(pb) - item_y(pa)) >= min_length for pa, pb in pieces]
     lines = [pc for pc, good in zip(pieces, ok) if good]
-    fits = iter(np.column_stack(_fit_lines(x, y, *zip(*lines))).tolist() if lines else ())
+    fits = zip(*(f.tolist() for f in _fit_lines(x, y, *zip(*lines)))) if lines else iter(())
     corners = []
     # merge: neighbouring lines of a run that are nearly collinear become one
     merged, spans, owner = [], [], []
