@@ -182,8 +182,9 @@ def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: fl
         # particles that together carry a negligible share of the weight (each
         # below 1e-3 / P) are left out: stray particles far from the cloud
         # would otherwise force a k-means call without moving the answer
-        keep = w >= min(NEGLIGIBLE / particles.n, w.max())
-        if not keep.all():
+        least = min(NEGLIGIBLE / particles.n, w.max())
+        if w.min() < least:  # some are negligible (one reduction when none is)
+            keep = w >= least
             particles = ParticleSet._trusted(particles.x[keep], particles.y[keep], particles.theta[keep], particles.log_w[keep])
             w = particles.weights()
         # Shortcut (see Notes): every cluster centroid is an average of its
@@ -194,9 +195,10 @@ def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: fl
         mean = weighted_mean_pose(particles, w)
         dx, dy = particles.x - mean[0], particles.y - mean[1]
         r2 = dx * dx + dy * dy
-        far = r2 > 0.25 * merge_distance * merge_distance
-        if not far.any():
+        reach = 0.25 * merge_distance * merge_distance
+        if not r2.max() > reach:  # no particle beyond half the merge distance
             return mean
+        far = r2 > reach
         if weighted_sum(w[far], np.sqrt(r2[far])) <= TAIL_TOLERANCE:
             return mean
     labels, total = kmeans_clusters(particles, k, rng, weights=w)

@@ -429,7 +429,9 @@ class ParticleFilter:
         ratio = float("nan")
         kidnapped = False
         if self.detector is not None:
-            prior = p.weights()
+            # after a resampling every log-weight is 0: the weights are 1/n (exp(0) = 1,
+            # summed exactly to n), without the exponentials and the sum
+            prior = p.weights() if p.log_w.any() else np.full(p.n, 1.0 / p.n)
             total = prior.sum()  # one cloud, several sensors: its total once
             counted = self.detector.config.sensors  # the detector ignores the other sensors' scores
             scores = {name: cloud_likelihood(prior, w, total, name in complete) for name, w in per.items() if name in counted}
