@@ -32,6 +32,7 @@ def test_plain_plots_draw_what_they_are_given():
     np.testing.assert_allclose(mean.get_ydata(), np.convolve(rising[:, 1], np.ones(10) / 10, mode="valid"))
     assert list(best.get_xdata()) == [1] and list(best.get_ydata()) == [rising[1, 1]]
     assert list(ax.lines[6].get_xdata()) == [30, 30]  # the stop line
+    assert ax.get_legend().get_texts()[-1].get_text() == "early stopping ended at epoch 30"
     assert ax.get_ylim()[1] < 1.0  # scaled to the trained epochs, not the untrained epoch 0
     with pytest.raises(ValueError, match="one best epoch and one label"):
         plot_validation_curves([flat], [1, 2], ["x"])

@@ -87,7 +87,7 @@ def plot_learning_curve(curve, best_epoch: int | None = None, ax=None, title: st
     return ax
 
 
-def plot_validation_curves(curves, best_epochs, labels, ax=None, smooth: int = 25, stop_epoch: int | None = None, title: str | None = "validation error"):
+def plot_validation_curves(curves, best_epochs, labels, ax=None, smooth: int = 25, stop_epoch: int | None = None, stop_label: str | None = None, title: str | None = "validation error"):
     """Validation error per epoch of several runs, with each run's best epoch (early stopping, thesis §4.3.1).
 
     Parameters
@@ -104,6 +104,8 @@ def plot_validation_curves(curves, best_epochs, labels, ax=None, smooth: int = 2
         curve only.
     stop_epoch : int or None
         Where a shorter patience stopped training, drawn as a vertical line.
+    stop_label : str or None
+        Legend text of that line (default: "early stopping ended at epoch N").
     """
     ax = _axes(ax, figsize=(6, 3.8))
     if not (len(curves) == len(best_epochs) == len(labels)):
@@ -120,7 +122,7 @@ def plot_validation_curves(curves, best_epochs, labels, ax=None, smooth: int = 2
             ax.plot(epochs[smooth - 1:], np.convolve(val, np.ones(smooth) / smooth, mode="valid"), color=color, lw=1.8, label=f"{label} ({smooth}-epoch mean)")
         ax.plot([best], [val[best]], "o", color=color, ms=6, label=f"{label}: best epoch {best}")
     if stop_epoch is not None:
-        ax.axvline(stop_epoch, color="gray", ls="--", label=f"early stopping ended at epoch {stop_epoch}")
+        ax.axvline(stop_epoch, color="gray", ls="--", label=stop_label or f"early stopping ended at epoch {stop_epoch}")
     # epoch 0 (the untrained network) is far above the rest; scale to the trained epochs
     rest = np.concatenate([np.asarray(c, dtype=float)[1:, 1] for c in curves if len(c) > 1] or [np.ones(1)])
     ax.set_ylim(0.95 * np.nanmin(rest), 1.05 * np.nanpercentile(rest, 99))
