@@ -127,20 +127,20 @@ class JoistExperiment:
         ``TrainConfig``'s 200 epochs. Path data (§4.3.3) train the whole
         ``max_epochs`` budget and keep the weights of the best validation
         epoch: the readings bunch along the path and carry position and
-        sensor noise, so the validation error (300 noisy readings) falls to
-        the noise floor within a few epochs and then only jitters about it.
-        A network that cannot overfit, like the 1-D bins of Fig. 4.23, goes
-        on shaping the joist edges for hundreds of epochs without the
-        validation error showing it, and a 200-epoch window stopped it at
-        epoch 204 with the weights of epoch 4 (seed 0: 84% near the
-        crossings, 90% with the whole budget). A network that overfits,
-        like 2-D bins on the same data, still keeps its early best epoch:
-        its validation error rises afterwards, which is what early stopping
-        is for.
+        sensor noise, so the validation error (on 15% of them: 300 of
+        2,000) falls to the noise floor within a few epochs and then only
+        jitters about it. A network that cannot fit single readings, like
+        the 1-D bins of Fig. 4.23, goes on shaping the joist edges for
+        hundreds of epochs without the validation error showing it, and a
+        200-epoch window stopped it at epoch 204 with the weights of epoch 4
+        (seed 0: 84% near the crossings, 90% with the whole budget). A
+        network that overfits, like 2-D bins on the same data, still keeps
+        its early best epoch: its validation error rises afterwards, which
+        is what early stopping is for.
         """
         if self.patience is not None:
             return self.patience  # TrainConfig checks it
-        return int(self.max_epochs) if self.data == "path" else TrainConfig().patience
+        return self.max_epochs if self.data == "path" else TrainConfig().patience
 
     def train_config(self, seed: int | None = None) -> TrainConfig:
         return TrainConfig(

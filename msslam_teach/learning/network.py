@@ -61,6 +61,10 @@ class TrainConfig:
         epochs; the weights of the best epoch are kept. 200, because the
         binary encoding on the rotated map sits on a "no joist anywhere"
         plateau for a hundred epochs or more before it finds the pattern.
+        The named experiments on path data pass ``max_epochs`` instead (see
+        :attr:`~msslam_teach.learning.experiments.JoistExperiment.stop_patience`):
+        on few noisy readings the validation error stays at its noise floor
+        while the network still improves.
     min_delta : float
         An improvement smaller than this does not reset the patience.
     seed : int
