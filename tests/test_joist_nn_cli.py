@@ -36,6 +36,17 @@ def test_figure_settings_and_the_1d_angle_estimate(capsys):
     assert (c["encoding"], c["data"], c["pos_noise"], c["sensor_noise"], c["angle"]) == ("bin1d", "path", 0.5, 0.2, "estimate")
     assert d["angle_info"]["source"] == "line tracking" and d["angle_info"]["error_deg"] < 1.0
     assert d["accuracy"]["crossings"] is not None
+    # path data train the whole budget: the reported patience is --max-epochs, and no early stop
+    assert c["patience"] == 15 and d["epochs"] == 15 and d["stopped_early"] is False
+
+
+def test_patience_defaults_by_data_and_an_explicit_one_wins(capsys):
+    rc, out, _ = _run(capsys, "--figure", "4.7", "--max-epochs", "3", "--json")
+    assert rc == 0 and json.loads(out)["config"]["patience"] == 200
+    rc, out, _ = _run(capsys, "--figure", "4.23", "--samples", "400", "--max-epochs", "40", "--patience", "2", "--json")
+    d = json.loads(out)
+    assert rc == 0 and d["config"]["patience"] == 2
+    assert d["stopped_early"] is True and d["epochs"] - d["best_epoch"] == 2 and d["epochs"] < 40
 
 
 def test_seeds_sweep_reports_mean_and_range(capsys):
