@@ -18,8 +18,8 @@ of torch calls, not arithmetic. The gradients are written out by hand
 (:func:`backprop`) and handed to torch's multi-tensor optimizer, each
 epoch shuffles the training set once and slices its batches, the three
 error figures come from one batched forward under ``inference_mode``, and
-torch runs on one thread. A 1,000-epoch bin run went from 20–29 s to a
-few seconds (``msslam-teach bench --only learning``).
+torch runs on one thread. A 1,000-epoch bin run went from 20–29 s to about
+ten (``msslam-teach bench --only learning``).
 """
 
 from __future__ import annotations
