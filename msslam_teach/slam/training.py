@@ -286,8 +286,10 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
         Joist angle for the 1-D bin encoding (rad); by default estimated
         by line tracking along the IR-only run's estimated path (§4.3.4).
     train_config : TrainConfig, optional
-        Network training settings (``msslam_teach.learning``); seeded with
-        ``seed`` by default.
+        Network training settings (``msslam_teach.learning``); by default
+        seeded with ``seed`` and, as for every path-data figure of Ch. 4,
+        trained for the whole epoch budget, keeping the best validation
+        epoch (``JoistExperiment.stop_patience``).
     noise : NoiseConfig, optional
     fusion : str
         Fusion rule of the rerun.
@@ -347,7 +349,10 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
         path = np.clip(ir_only.estimates[np.asarray(log.steps), :2], 0.0, np.nextafter(np.asarray(world.size), 0.0))
         angle, _info = estimate_joist_angle(path, np.asarray(log.readings))
     encoding = Bin1DEncoding(world.size, angle=float(angle))
-    train_config = train_config or TrainConfig(seed=int(seed))
+    if train_config is None:
+        # path data: the whole epoch budget, keeping the best validation epoch (the rule of
+        # JoistExperiment.stop_patience, Ch. 4 path figures)
+        train_config = TrainConfig(seed=int(seed), patience=TrainConfig().max_epochs)
     joist_map, train, _split = fit_joist_map(data, encoding, train_config, progress=progress)
     rerun_options = {"joist_map": RoomClippedMap(joist_map, world.size), "joist_likelihood": likelihood}
     if likelihood != "mixture":
@@ -403,7 +408,9 @@ class TrainingTask:
     def __call__(self, seed: int) -> dict:
         from msslam_teach.learning import TrainConfig
 
-        res = train_joist_map_from_slam(seed, self.map, self.particles, self.samples, train_config=TrainConfig(seed=int(seed), max_epochs=self.max_epochs, threads=1),
+        # path data: the whole budget, the best validation epoch kept (as train_joist_map_from_slam's default)
+        config = TrainConfig(seed=int(seed), max_epochs=self.max_epochs, patience=self.max_epochs, threads=1)
+        res = train_joist_map_from_slam(seed, self.map, self.particles, self.samples, train_config=config,
                                         learned_sigma=self.learned_sigma, draw=self.draw, likelihood=self.likelihood, laps=self.laps,
                                         drive=self.drive)
         return dict(res.metrics)
