@@ -37,13 +37,14 @@ def test_ir_weight_pose_major_equals_pose_minor(pose):
     assert many[:50].max() > 0.5 > model.config.floor + 1e-9 > many.min() - 1e-9  # the weights vary
 
 
-@pytest.mark.parametrize("seed", range(4))
-def test_ir_weight_is_alg4_written_out(seed):
-    """The quadratic form with per-corner constants is Alg. 4's sum of Gaussians along / across each beam."""
+@pytest.mark.parametrize("n_corners, seed", [(1, 0), (1, 1), (2, 2), (3, 3)])
+def test_ir_weight_is_alg4_written_out(n_corners, seed):
+    """The quadratic form with per-corner constants (one detected corner on plain
+    columns, several broadcast) is Alg. 4's sum of Gaussians along / across each beam."""
     rng = np.random.default_rng(10 + seed)
     model = IRCornerModel.from_world(WORLD, NoiseConfig())
     cfg = model.config
-    corners = rng.uniform(-40, 40, (int(rng.integers(1, 4)), 2))
+    corners = rng.uniform(-40, 40, (n_corners, 2))
     poses = np.column_stack([rng.uniform(0, 100, 60), rng.uniform(0, 100, 60), rng.uniform(-np.pi, np.pi, 60)])
     poses[:20] = WORLD.start + rng.normal(0, [2, 2, 0.05], (20, 3))
     got = model._weight_corners(corners, poses)
@@ -63,3 +64,17 @@ def test_ir_weight_is_alg4_written_out(seed):
         want[i] = cfg.floor + total / len(corners)
     np.testing.assert_allclose(got, want, rtol=1e-9, atol=1e-300)
     assert got.max() > 0.1 + cfg.floor  # some pose puts a corner near a map corner: not just the floor
+    # one pose at a time and all together: the same numbers
+    np.testing.assert_array_equal(np.concatenate([model._weight_corners(corners, poses[i : i + 1]) for i in range(len(poses))]), got)
+
+
+def test_exp_skipping_the_underflow_is_numpy_exp_bit_for_bit():
+    """Exponents below -746 give exactly 0 without being computed; every other one is np.exp's number."""
+    from msslam_teach.sensing.ir import _exp_in_place
+
+    g = np.concatenate([np.linspace(-800.0, 0.0, 40_001), [-745.13, -745.2, -745.9, -746.0, -746.0 - 1e-9, -np.inf, np.nan]])
+    got = _exp_in_place(g.copy())
+    np.testing.assert_array_equal(got, np.exp(g))  # NaN where NaN, subnormals kept
+    assert got[g < -746.0].max() == 0.0 and got[(g >= -745.0) & (g < -700.0)].min() > 0.0  # subnormal results kept
+    near = np.linspace(-50.0, 0.0, 101)  # no element underflows: the plain path
+    np.testing.assert_array_equal(_exp_in_place(near.copy()), np.exp(near))

@@ -75,25 +75,21 @@ class IRConfig:
 
 
 def _exp_in_place(g: np.ndarray) -> np.ndarray:
-    """``exp(g)`` into ``g``, bit for bit, without NumPy's slow underflow path.
+    """``exp(g)`` into ``g``, bit for bit, without computing the exponentials that underflow.
 
-    Most (pose, detected corner, map corner) pairs are far apart, so most
-    exponents are hugely negative. NumPy's vectorized ``exp`` handles every
-    element whose result is tiny (``g < -700``, a result below 1e-304) on a slow
-    scalar path, about 15 times the normal cost. Here those elements are set
-    to 0, their result, directly; the thin band whose result is a subnormal
-    or tiny number (``-746 <= g < -700``, rare) is computed as before.
+    Most (pose, detected corner, map corner) pairs are far apart, so many
+    exponents are hugely negative. Below -746 the exponential is exactly 0
+    (it is under half the smallest subnormal number), so those elements are
+    set to 0 directly; NumPy's ``exp`` would spend the most on them (a slow
+    scalar path for tiny results, or one libm call per element where it has
+    no vector code). Every other element goes through ``np.exp`` as before
+    (``where=``), tiny and subnormal results included.
     """
-    far = g < -700.0
-    if not far.any():
+    dead = g < -746.0
+    if not dead.any():
         return np.exp(g, out=g)
-    band = far & (g >= -746.0)
-    sub = np.exp(g[band]) if band.any() else None
-    np.maximum(g, -700.0, out=g)
-    np.exp(g, out=g)
-    g[far] = 0.0
-    if sub is not None:
-        g[band] = sub
+    np.exp(g, out=g, where=~dead)
+    g[dead] = 0.0
     return g
 
 
@@ -170,17 +166,25 @@ class IRCornerModel(SensorModel):
             return np.full(P, np.nan)
         ha, hc, dca, phi = self._form_constants(c)
         mx, my = self.map_corners[:, 0], self.map_corners[:, 1]
-        cx, cy = c[None, :, 0], c[None, :, 1]
+        one = K == 1
+        if one:
+            # one detected corner (the usual case): the (B, 1) coefficients are worked
+            # out on plain (B,) columns with scalar constants, the same operations
+            # without NumPy's broadcasting machinery, and made (B, 1) at the end
+            cx, cy = float(c[0, 0]), float(c[0, 1])
+            ha, hc, dca, phi = float(ha[0]), float(hc[0]), float(dca[0]), float(phi[0])
+        else:
+            cx, cy = c[None, :, 0], c[None, :, 1]  # (1, K) against (B, 1) pose columns
         pose_major = P >= _POSE_MAJOR
         chunk = _CHUNK_POSE_MAJOR if pose_major else _CHUNK
         block = max(1, chunk // (K * M))
         out = np.empty(P) if P > block else None
         for lo in range(0, P, block):  # blocks of poses, to bound memory
             p = poses[lo : lo + block]
-            th = p[:, 2:3]
+            x0, y0, th = (p[:, 0], p[:, 1], p[:, 2]) if one else (p[:, 0:1], p[:, 1:2], p[:, 2:3])
             cos, sin = np.cos(th), np.sin(th)
-            wx = p[:, 0:1] + cos * cx - sin * cy  # (B, K)
-            wy = p[:, 1:2] + sin * cx + cos * cy
+            wx = x0 + cos * cx - sin * cy  # (B, K)
+            wy = y0 + sin * cx + cos * cy
             psi = th + phi
             u = np.stack([np.cos(psi), np.sin(psi)])  # (2, B, K): ux, uy
             # (e.u / s_along)^2 + (e.n / s_across)^2 as the quadratic form
@@ -192,6 +196,8 @@ class IRCornerModel(SensorModel):
             uh, uc = u * ha, u * hc
             qxx = uh[0] + uc[1]  # ux^2 ha + uy^2 hc
             qyy = uh[1] + uc[0]  # uy^2 ha + ux^2 hc
+            if one:
+                wx, wy, qxx, qxy, qyy = wx[:, None], wy[:, None], qxx[:, None], qxy[:, None], qyy[:, None]
             if pose_major:
                 # (K, M, B): every array operation runs along the poses (long,
                 # contiguous) instead of along the M map corners (a dozen)
