@@ -219,15 +219,21 @@ def _split(x, y, a, b, split_distance, min_points):
         rx, ry = x[lo:hi] - xa, y[lo:hi] - ya
         if length < 1e-9:
             d = np.hypot(rx, ry)
+            k = int(d.argmax())
+            best = d.item(k)
         else:
-            d = rx
+            d = rx  # |cross product| with the chord, in place
             d *= chy
             ry *= chx
             d -= ry
             np.abs(d, out=d)
-            d /= length
-        k = int(d.argmax())
-        if d.item(k) > split_distance:
+            # rounding is monotone, so the largest |cross| / length is the largest
+            # distance: a piece that stays whole needs no division of the array
+            best = d.item(int(d.argmax())) / length
+            if best > split_distance:
+                d /= length
+                k = int(d.argmax())  # the first farthest sample, ties after rounding included
+        if best > split_distance:
             k += lo
             stack.append((k, b))
             stack.append((a, k))
