@@ -33,6 +33,16 @@ def _axes(ax=None, figsize=(4.5, 4.5)):
     return ax
 
 
+def _epoch_axes(ax, ylabel: str, title: str | None):
+    """Labels, legend and title of a plot against the training epoch."""
+    ax.set_xlabel("epoch")
+    ax.set_ylabel(ylabel)
+    ax.legend(fontsize=8)
+    if title:
+        ax.set_title(title)
+    return ax
+
+
 def plot_joist_samples(samples: JoistSamples, ax=None, title: str | None = "training data"):
     """Scatter of the readings at their recorded positions (like thesis Fig. 4.3).
 
@@ -79,12 +89,7 @@ def plot_learning_curve(curve, best_epoch: int | None = None, ax=None, title: st
             ax.semilogy(epochs, np.maximum(curve[:, col], 1e-6), color=color, label=label, lw=1.2)
     if best_epoch is not None:
         ax.axvline(best_epoch, color="gray", ls=":", label=f"best epoch {best_epoch}")
-    ax.set_xlabel("epoch")
-    ax.set_ylabel("mean squared error")
-    ax.legend(fontsize=8)
-    if title:
-        ax.set_title(title)
-    return ax
+    return _epoch_axes(ax, "mean squared error", title)
 
 
 def plot_validation_curves(curves, best_epochs, labels, ax=None, smooth: int = 25, stop_epoch: int | None = None, stop_label: str | None = None, title: str | None = "validation error"):
@@ -126,12 +131,7 @@ def plot_validation_curves(curves, best_epochs, labels, ax=None, smooth: int = 2
     # epoch 0 (the untrained network) is far above the rest; scale to the trained epochs
     rest = np.concatenate([np.asarray(c, dtype=float)[1:, 1] for c in curves if len(c) > 1] or [np.ones(1)])
     ax.set_ylim(0.95 * np.nanmin(rest), 1.05 * np.nanpercentile(rest, 99))
-    ax.set_xlabel("epoch")
-    ax.set_ylabel("validation mean squared error")
-    ax.legend(fontsize=8)
-    if title:
-        ax.set_title(title)
-    return ax
+    return _epoch_axes(ax, "validation mean squared error", title)
 
 
 def plot_run(run: JoistRun, axes=None, mask: str | None = None):
