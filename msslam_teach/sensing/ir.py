@@ -166,22 +166,14 @@ class IRCornerModel(SensorModel):
             return np.full(P, np.nan)
         ha, hc, dca, phi = self._form_constants(c)
         mx, my = self.map_corners[:, 0], self.map_corners[:, 1]
-        one = K == 1
-        if one:
-            # one detected corner (the usual case): the (B, 1) coefficients are worked
-            # out on plain (B,) columns with scalar constants, the same operations
-            # without NumPy's broadcasting machinery, and made (B, 1) at the end
-            cx, cy = float(c[0, 0]), float(c[0, 1])
-            ha, hc, dca, phi = float(ha[0]), float(hc[0]), float(dca[0]), float(phi[0])
-        else:
-            cx, cy = c[None, :, 0], c[None, :, 1]  # (1, K) against (B, 1) pose columns
+        cx, cy = c[None, :, 0], c[None, :, 1]  # (1, K) against (B, 1) pose columns
         pose_major = P >= _POSE_MAJOR
         chunk = _CHUNK_POSE_MAJOR if pose_major else _CHUNK
         block = max(1, chunk // (K * M))
         out = np.empty(P) if P > block else None
         for lo in range(0, P, block):  # blocks of poses, to bound memory
             p = poses[lo : lo + block]
-            x0, y0, th = (p[:, 0], p[:, 1], p[:, 2]) if one else (p[:, 0:1], p[:, 1:2], p[:, 2:3])
+            x0, y0, th = p[:, 0:1], p[:, 1:2], p[:, 2:3]
             cos, sin = np.cos(th), np.sin(th)
             wx = x0 + cos * cx - sin * cy  # (B, K)
             wy = y0 + sin * cx + cos * cy
@@ -196,8 +188,6 @@ class IRCornerModel(SensorModel):
             uh, uc = u * ha, u * hc
             qxx = uh[0] + uc[1]  # ux^2 ha + uy^2 hc
             qyy = uh[1] + uc[0]  # uy^2 ha + ux^2 hc
-            if one:
-                wx, wy, qxx, qxy, qyy = wx[:, None], wy[:, None], qxx[:, None], qxy[:, None], qyy[:, None]
             if pose_major:
                 # (K, M, B): every array operation runs along the poses (long,
                 # contiguous) instead of along the M map corners (a dozen)
