@@ -176,14 +176,11 @@ def _fit_lines(x, y, a, b):
     cx, cy, dx, dy : (L,) ndarray
         Centroid and unit direction of each range's total-least-squares line.
     """
-    n = np.array([hi - lo + 1 for lo, hi in zip(a, b)])
-    if len(n) == 1:  # one range: its samples are a slice
-        px, py = x[a[0] : b[0] + 1], y[a[0] : b[0] + 1]
-        seg = np.zeros(n[0], dtype=np.intp)
-    else:  # the ranges' samples, concatenated
-        px = np.concatenate([x[lo : hi + 1] for lo, hi in zip(a, b)])
-        py = np.concatenate([y[lo : hi + 1] for lo, hi in zip(a, b)])
-        seg = np.repeat(np.arange(len(n)), n)
+    a, b = np.asarray(a, dtype=np.intp), np.asarray(b, dtype=np.intp)
+    n = b - a + 1
+    seg = np.repeat(np.arange(len(a)), n)
+    idx = np.arange(seg.size) + np.repeat(a - (np.cumsum(n) - n), n)  # the ranges' indices, concatenated
+    px, py = x[idx], y[idx]
     # segment-wise sums by bincount (in sample order within each range)
     cx = np.bincount(seg, px) / n
     cy = np.bincount(seg, py) / n
