@@ -76,10 +76,16 @@ def test_generation_with_every_particle_on_one_heading():
     """All particles on one heading (Alg. 8): the mean resultant length can round above 1."""
     world = builtin_map("default")
     pf = make_pf(world, world.start, ("ir", "joist", "light"), np.random.default_rng(0), particles=100, heading="known")
-    theta = -2.99  # here the length of the mean unit vector of 100 equal headings rounds to 1 + 1e-15
-    pf.particles.theta[:] = theta
     w = pf.particles.weights()
-    assert float(np.hypot(weighted_sum(w, np.cos(pf.particles.theta)), weighted_sum(w, np.sin(pf.particles.theta)))) > 1.0
+
+    def resultant(theta):
+        t = np.full(pf.particles.n, theta)
+        return float(np.hypot(weighted_sum(w, np.cos(t)), weighted_sum(w, np.sin(t))))
+
+    # a heading where the length of the mean unit vector of 100 equal headings rounds above 1
+    # (which headings do depends on the summation's rounding; many of them do)
+    theta = next(t for t in np.arange(-3.0, 3.0, 0.01) if resultant(t) > 1.0)
+    pf.particles.theta[:] = theta
     headings, spread = pf.generation_headings(Scan(()))
     assert spread == 0.0 and headings.shape == (1,) and abs(headings[0] - theta) < 1e-12
     poses = pf.generate(Scan((Reading("joist", 0.0, 1.0),)), 50)

@@ -68,13 +68,33 @@ def test_ir_weight_is_alg4_written_out(n_corners, seed):
     np.testing.assert_array_equal(np.concatenate([model._weight_corners(corners, poses[i : i + 1]) for i in range(len(poses))]), got)
 
 
-def test_exp_skipping_the_underflow_is_numpy_exp_bit_for_bit():
-    """Exponents below -746 give exactly 0 without being computed; every other one is np.exp's number."""
+def test_exp_raises_hopeless_exponents_to_the_fast_range():
+    """Exponents below -700 are raised to -700; every other one is np.exp's number; NaN stays NaN."""
     from msslam_teach.sensing.ir import _exp_in_place
 
-    g = np.concatenate([np.linspace(-800.0, 0.0, 40_001), [-745.13, -745.2, -745.9, -746.0, -746.0 - 1e-9, -np.inf, np.nan]])
+    g = np.concatenate([np.linspace(-800.0, 0.0, 40_001), [-745.13, -745.9, -746.0, -np.inf, np.nan]])
     got = _exp_in_place(g.copy())
-    np.testing.assert_array_equal(got, np.exp(g))  # NaN where NaN, subnormals kept
-    assert got[g < -746.0].max() == 0.0 and got[(g >= -745.0) & (g < -700.0)].min() > 0.0  # subnormal results kept
-    near = np.linspace(-50.0, 0.0, 101)  # no element underflows: the plain path
+    keep = g >= -700.0
+    np.testing.assert_array_equal(got[keep], np.exp(g[keep]))
+    assert np.all(got[g < -700.0] == np.exp(-700.0))
+    assert np.isnan(got[-1]) and np.isfinite(got[:-1]).all()
+    near = np.linspace(-50.0, 0.0, 101)
     np.testing.assert_array_equal(_exp_in_place(near.copy()), np.exp(near))
+
+
+@pytest.mark.parametrize("n_poses", [100, 2_000])
+def test_ir_weights_are_those_of_plain_exp_bit_for_bit(monkeypatch, n_poses):
+    """With the default floor the raised exponents change no weight at all, at
+    either array layout (pose-major from 512 poses on)."""
+    import msslam_teach.sensing.ir as ir
+
+    world = builtin_map("default")
+    model = ir.IRCornerModel(world)
+    rng = np.random.default_rng(7)
+    poses = np.column_stack([rng.uniform(0, 100, n_poses), rng.uniform(0, 100, n_poses), rng.uniform(-np.pi, np.pi, n_poses)])
+    corners = np.array([[30.0, 5.0], [45.0, -20.0], [80.0, 30.0]])  # far corners: many hopeless pairs
+    got = model._weight_corners(corners, poses)
+    monkeypatch.setattr(ir, "_exp_in_place", lambda g: np.exp(g, out=g))
+    plain = model._weight_corners(corners, poses)
+    np.testing.assert_array_equal(got, plain)
+    assert (plain > model.config.floor).mean() > 0.05  # some poses explain a corner: not just the floor

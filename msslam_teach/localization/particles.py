@@ -124,12 +124,16 @@ class ParticleSet:
     @property
     def poses(self) -> np.ndarray:
         """A ``(P, 3)`` array ``[x, y, theta]`` (a new array)."""
-        return np.column_stack([self.x, self.y, self.theta])
+        out = np.empty((self.x.size, 3))  # cheaper than column_stack for a few hundred particles
+        out[:, 0], out[:, 1], out[:, 2] = self.x, self.y, self.theta
+        return out
 
     @property
     def xy(self) -> np.ndarray:
         """A ``(P, 2)`` array of positions (a new array)."""
-        return np.column_stack([self.x, self.y])
+        out = np.empty((self.x.size, 2))
+        out[:, 0], out[:, 1] = self.x, self.y
+        return out
 
     def weights(self) -> np.ndarray:
         """Normalised weights, ``(P,)``, summing to 1 (see :func:`normalized_weights`)."""
@@ -220,13 +224,23 @@ def normalized_weights(log_w) -> np.ndarray:
     return w
 
 
-def weighted_sum(weights, values) -> float:
-    """``Σ w_i v_i`` without BLAS.
+_DOT_MAX = 4096
+"""Longest vectors :func:`weighted_sum` hands to BLAS (``numpy.dot``)."""
 
-    ``numpy.dot`` hands long vectors to a multi-threaded BLAS, which on a
-    busy machine with few cores costs a hundred times more than the sum
-    itself; ``einsum`` stays in one thread.
+
+def weighted_sum(weights, values) -> float:
+    """``Σ w_i v_i``, in one thread.
+
+    ``numpy.dot`` is the cheapest call for short vectors (about a third of
+    ``einsum``'s cost at 100 particles, where the call overhead is all there
+    is), but BLAS splits long vectors over threads, which on a busy machine
+    with few cores can cost a hundred times more than the sum itself (a
+    10⁵-particle ``dot`` measured 20 µs at best and 15 ms at worst).
+    Vectors longer than :data:`_DOT_MAX` therefore go to ``einsum``, which
+    stays in one thread.
     """
+    if len(weights) <= _DOT_MAX:
+        return float(np.dot(weights, values))
     return float(np.einsum("i,i->", weights, values))
 
 

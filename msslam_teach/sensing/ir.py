@@ -74,23 +74,33 @@ class IRConfig:
             raise ValueError(f"ir.corner_method {self.corner_method!r} is not known; expected one of {', '.join(METHODS)}")
 
 
+_LOWEST_EXPONENT = -700.0
+"""Exponents below this are raised to it before ``np.exp`` (see :func:`_exp_in_place`)."""
+
+
 def _exp_in_place(g: np.ndarray) -> np.ndarray:
-    """``exp(g)`` into ``g``, bit for bit, without computing the exponentials that underflow.
+    """``exp(max(g, -700))`` into ``g``: the Gaussians of far-apart pairs, cheaply.
 
     Most (pose, detected corner, map corner) pairs are far apart, so many
-    exponents are hugely negative. Below -746 the exponential is exactly 0
-    (it is under half the smallest subnormal number), so those elements are
-    set to 0 directly; NumPy's ``exp`` would spend the most on them (a slow
-    scalar path for tiny results, or one libm call per element where it has
-    no vector code). Every other element goes through ``np.exp`` as before
-    (``where=``), tiny and subnormal results included.
+    exponents are hugely negative. NumPy's vectorized ``exp`` handles
+    results down to about ``exp(-700)`` (1e-304); below that it drops to a
+    slow scalar path, up to 70 times slower per element for results that
+    are subnormal (exponents -746 to -708) and 10 times for results that
+    underflow to 0. Raising those exponents to -700 first keeps every
+    element on the fast path.
+
+    The change is far below anything a weight can show. A pair's
+    contribution becomes at most 1e-304 instead of a smaller number or 0.
+    Added to a sum of 1e-288 or more it vanishes in the rounding, and a
+    sum smaller than that vanishes when the weight's floor (0.02 by
+    default) is added. So for any floor above about 1e-250 the weights are
+    bit for bit those of the plain ``np.exp`` (the tests check it). With a
+    zero floor, a pose that no corner explains scores about 1e-304 instead
+    of exactly 0: still nothing against any pose that explains a corner.
+    NaN stays NaN.
     """
-    dead = g < -746.0
-    if not dead.any():
-        return np.exp(g, out=g)
-    np.exp(g, out=g, where=~dead)
-    g[dead] = 0.0
-    return g
+    np.maximum(g, _LOWEST_EXPONENT, out=g)
+    return np.exp(g, out=g)
 
 
 class IRCornerModel(SensorModel):
@@ -178,7 +188,9 @@ class IRCornerModel(SensorModel):
             wx = x0 + cos * cx - sin * cy  # (B, K)
             wy = y0 + sin * cx + cos * cy
             psi = th + phi
-            u = np.stack([np.cos(psi), np.sin(psi)])  # (2, B, K): ux, uy
+            u = np.empty((2,) + psi.shape)  # (2, B, K): ux, uy (filled in place, cheaper than np.stack)
+            np.cos(psi, out=u[0])
+            np.sin(psi, out=u[1])
             # (e.u / s_along)^2 + (e.n / s_across)^2 as the quadratic form
             # qxx ex^2 + 2 qxy ex ey + qyy ey^2: its (B, K) coefficients are
             # cheap, and the (B, K, M) work shrinks to a few products
