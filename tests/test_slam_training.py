@@ -181,3 +181,59 @@ def test_a_new_drive_compares_on_fresh_noise_and_the_same_drive_reuses_the_train
     assert not np.allclose(new.with_map.estimates[:3], same.with_map.estimates[:3])
     with pytest.raises(ValueError, match="drive must be one of same, new"):
         train_joist_map_from_slam(2, samples=10, train_config=cfg, drive="tomorrow")
+
+
+def test_the_rerun_scores_the_learned_map_as_a_chance_of_a_joist_with_a_high_floor():
+    from msslam_teach.io.types import Reading
+    from msslam_teach.slam.sensors import LearnedJoistLikelihood
+
+    cfg = TrainConfig(seed=4, max_epochs=30, threads=1)
+    res = train_joist_map_from_slam(4, samples=400, train_config=cfg, drive="new")
+    joist = res.with_map.extras["algorithm"].sensors["joist"]
+    assert isinstance(joist.model, LearnedJoistLikelihood)  # the default is the mixture
+    assert joist.model.model.config.floor == 0.25 and np.isnan(res.metrics["learned_sigma"])
+    # the floor bounds what one reading can do: over the room no weight drops below 0.25,
+    # and a joist reading is likelier where the map expects a joist than where it does not
+    xy = np.stack(np.meshgrid(np.linspace(0, 99, 40), np.linspace(0, 99, 40)), -1).reshape(-1, 2)
+    poses = np.column_stack([xy, np.zeros(len(xy))])
+    for z in (0.0, 1.0):
+        w = joist.weight(Reading("joist", 0.0, z), poses)
+        assert w.min() >= 0.25 - 1e-12 and w.max() <= 1.0 + 1e-12
+    p = joist.model.model.expected(xy)
+    w1 = joist.weight(Reading("joist", 0.0, 1.0), poses)
+    assert w1[np.argmax(p)] > w1[np.argmin(p)]
+    np.testing.assert_allclose(w1, 0.25 + 0.75 * (p + (1 - p) * np.exp(-0.5 / joist.model.model.config.sigma ** 2)))
+    # the earlier design is one argument away: eq. 5.3 around the expected reading, σ 0.5, floor 0.05
+    old = train_joist_map_from_slam(4, samples=400, train_config=cfg, drive="new", likelihood="gaussian", learned_floor=0.05)
+    cfg_old = old.with_map.extras["algorithm"].sensors["joist"].model.config
+    assert (cfg_old.sigma, cfg_old.floor) == (0.5, 0.05) and old.metrics["learned_sigma"] == 0.5
+    # same training half, other rerun
+    np.testing.assert_array_equal(old.samples.xy, res.samples.xy)
+    assert old.metrics["mse_learned"] != res.metrics["mse_learned"]
+    for bad, match in (({"learned_floor": 1.0}, "learned_floor must be a number in"), ({"learned_floor": -0.1}, "learned_floor"),
+                       ({"learned_sigma": 0.0}, "learned_sigma must be a number > 0"), ({"likelihood": "cauchy"}, "likelihood must be one of"),
+                       ({"positions": "guessed"}, "positions must be one of drawn, true")):
+        with pytest.raises(ValueError, match=match):
+            train_joist_map_from_slam(4, samples=10, train_config=cfg, **bad)
+
+
+def test_true_positions_remove_only_the_slam_error_of_the_training_set():
+    cfg = TrainConfig(seed=5, max_epochs=30, threads=1)
+    drawn = train_joist_map_from_slam(5, samples=600, train_config=cfg)
+    true = train_joist_map_from_slam(5, samples=600, train_config=cfg, positions="true", angle=np.pi - 0.05)
+    # the same draw: the same readings from the same steps, now where the robot really was
+    np.testing.assert_array_equal(true.samples.readings, drawn.samples.readings)
+    np.testing.assert_array_equal(true.samples.true_xy, drawn.samples.true_xy)
+    np.testing.assert_array_equal(true.samples.xy, true.samples.true_xy)
+    assert true.metrics["sample_error_across"] == 0.0
+    # joists along x: the error across them is the y error of the drawn positions (a few inches)
+    dy = drawn.samples.xy[:, 1] - drawn.samples.true_xy[:, 1]
+    assert drawn.metrics["sample_error_across"] == pytest.approx(np.sqrt(np.mean(dy ** 2)))
+    assert 1.0 < drawn.metrics["sample_error_across"] < 8.0
+    # a given angle of π - 0.05 is 0.05 from the true 0 (joist directions are axes, not arrows)
+    assert not true.angle_estimated and true.metrics["angle_error"] == pytest.approx(0.05)
+    assert drawn.angle_estimated and drawn.metrics["angle_error"] == pytest.approx(abs(drawn.angle if drawn.angle < 1 else drawn.angle - np.pi))
+    with pytest.raises(ValueError, match="positions must be one of"):
+        from msslam_teach.slam.training import TrainingTask
+
+        TrainingTask(positions="guessed")

@@ -12,7 +12,10 @@ The thesis' last experiment needs no prior joist map at all:
    found by line tracking along the estimated path where it follows a
    joist (§4.3.4), or given;
 4. run the same simulation again with the IR sensor and the learned joist
-   map (Fig. 6.13).
+   map (Fig. 6.13), or drive the route a second time with it
+   (``drive="new"``). The rerun reads the network's output as the chance
+   of a joist (``likelihood="mixture"``) with a high floor
+   (``learned_floor``), because the learned map is itself uncertain.
 
 Every step's weights are normalised to sum 1 before the draw, so each step
 holds the same share of the training set and only the particles within a
@@ -267,10 +270,25 @@ def repeat_route(world, laps: int):
     return replace(world, route=np.vstack([route] + [route[1:]] * (laps - 1)))
 
 
+TRAINING_POSITIONS = ("drawn", "true")
+
+
+def check_rerun_likelihood(likelihood, learned_sigma, learned_floor) -> None:
+    """The rerun's joist likelihood settings, checked before any run (ValueError naming the bad one)."""
+    from msslam_teach.slam.sensors import JOIST_LIKELIHOODS
+
+    if likelihood not in JOIST_LIKELIHOODS:
+        raise ValueError(f"likelihood must be one of {', '.join(JOIST_LIKELIHOODS)}, got {likelihood!r}")
+    for name, value, ok, want in (("learned_sigma", learned_sigma, lambda v: v > 0, "a number > 0"),
+                                  ("learned_floor", learned_floor, lambda v: 0 <= v < 1, "a number in [0, 1)")):
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) or not np.isfinite(value) or not ok(value):
+            raise ValueError(f"{name} must be {want}, got {value!r}")
+
+
 def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100, samples: int = 2000, angle: float | None = None,
                               train_config=None, noise: NoiseConfig | None = None, fusion: str = "product", learned_sigma: float = 0.5,
-                              draw: str = "steps", likelihood: str = "gaussian", laps: int = 1, drive: str = "same",
-                              progress: bool = False) -> TrainingResult:
+                              draw: str = "steps", likelihood: str = "mixture", laps: int = 1, drive: str = "same",
+                              positions: str = "drawn", learned_floor: float = 0.25, progress: bool = False) -> TrainingResult:
     """The whole of thesis §6.3 for one seed: IR-only SLAM → roulette draw → 1-D bin network → rerun.
 
     Parameters
@@ -295,26 +313,44 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
         Fusion rule of the rerun.
     learned_sigma : float
         Spread of a joist reading around the learned map's expected value
-        in the rerun. The learned map is blurred by the SLAM position error
-        its data carry (its values between joists are not 0 or 1), so it
-        is trusted less than the exact model (σ 0.25): the thesis' "sensors
-        can have their own map confidence" (§6.1.2). 0.5, the noisy joist
-        sensor's σ of Ch. 4.
+        in the rerun with ``likelihood="gaussian"``. The learned map is
+        blurred by the SLAM position error its data carry (its values
+        between joists are not 0 or 1), so it is trusted less than the
+        exact model (σ 0.25): the thesis' "sensors can have their own map
+        confidence" (§6.1.2). 0.5, the noisy joist sensor's σ of Ch. 4.
     draw : str
         How the training set is drawn (:func:`draw_training_samples`):
         ``steps``, the thesis' roulette over every step's particles, or
         ``paths``, along the last step's particles' own paths.
     likelihood : str
         How the rerun scores a joist reading against the learned map
-        (:func:`~msslam_teach.slam.sensors.make_joist`): ``gaussian`` with
-        ``learned_sigma``, or ``mixture`` (the map's value as the chance of
-        a joist, the sensor's own σ; ``learned_sigma`` unused).
+        (:func:`~msslam_teach.slam.sensors.make_joist`): ``mixture`` (the
+        default: the network's output, a regression of the ±1 readings on
+        the position, read as the chance of a joist there, and the reading
+        scored as a joist's or a gap's with the sensor's own σ;
+        ``learned_sigma`` unused), or ``gaussian`` (eq. 5.3 around the
+        expected reading with σ ``learned_sigma``, the earlier default).
+    learned_floor : float
+        Likelihood kept everywhere in the rerun's joist weights (the floor
+        of eq. 5.3), in [0, 1): no reading can cut a particle's weight by
+        more than ``1 / learned_floor``. The known map keeps 0.05, because
+        a reading rarely disagrees with the true joists. A learned map is
+        often wrong by itself: its joists sit where the training drive's
+        SLAM believed it was (about 3 in off across the joists, the
+        ``sample_error_across`` metric, against 2-in joists), and a joist
+        the training readings missed is not in it at all. So a reading
+        that disagrees with it says less about the particle than about the
+        map, and 0.25 lets one such reading take at most a factor 4 from a
+        particle. Chosen on development seeds 100–119 among 0.05–0.6 (see
+        chapter 7); 0.05 with ``likelihood="gaussian"`` is the earlier
+        design.
     laps : int
         Laps of the route the IR-only run drives to collect the training
         data (1: the thesis' one lap). Its first lap is the IR-only run of
         the comparison (same seed, same noise: the filter is causal, so its
         first-lap estimates are the one-lap run's), and the rerun with the
-        learned map drives one lap; more laps only add readings.
+        learned map drives one lap; more laps only add readings, taken
+        at the same true positions (the robot retraces the route).
     drive : str
         Which drive the learned map is tried on. ``same`` (the thesis' "the
         same simulation was re-run"): the rerun sees the very noise of the
@@ -326,8 +362,26 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
         the map's error and the filter's error are the same error, so the
         map can only confirm where the IR-only filter already believed it
         was; on a new drive its error is independent of the filter's.
+    positions : str
+        Where the drawn training samples are placed. ``drawn`` (the
+        thesis): at the drawn particle's position. ``true``: the same draw
+        (the same readings, the same number of each), but every sample
+        placed where the robot really was at its step — a map learned
+        without any SLAM position error, to measure how much of the map's
+        weakness that error causes (a diagnostic: a real robot cannot know
+        its true path).
     progress : bool
         tqdm bar while training.
+
+    Returns
+    -------
+    TrainingResult
+        Its ``metrics`` also hold ``sample_error_across`` (root mean square,
+        in, of the training positions' error across the joists, the
+        direction the 1-D map resolves), ``angle_error`` (rad, the
+        estimated joist angle against the true one, folded to
+        [0, π/2]) and ``learned_sigma`` (the σ the rerun used, NaN for the
+        mixture).
     """
     from msslam_teach.learning import Bin1DEncoding, JoistSamples, TrainConfig, estimate_joist_angle, fit_joist_map
 
@@ -336,14 +390,19 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
         raise ValueError(f"drive must be one of {', '.join(TRAINING_DRIVES)}, got {drive!r}")
     if isinstance(laps, bool) or not isinstance(laps, (int, np.integer)) or laps < 1:
         raise ValueError(f"laps must be a whole number >= 1, got {laps!r}")
+    if positions not in TRAINING_POSITIONS:
+        raise ValueError(f"positions must be one of {', '.join(TRAINING_POSITIONS)}, got {positions!r}")
+    check_rerun_likelihood(likelihood, learned_sigma, learned_floor)
     noise = noise or NoiseConfig()
     config = FastSLAMConfig(particles=particles, fusion=fusion)
     log = ParticleLog("joist")
     ir_only = _slam_run(repeat_route(world, int(laps)), seed, ("ir",), config, noise, hooks=[log])
     draw_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(3)[2])
     xy, readings, steps = draw_training_samples(log, samples, draw_rng, draw)
-    xy = np.clip(xy, 0.0, np.nextafter(np.asarray(world.size), 0.0))
-    data = JoistSamples(xy=xy, true_xy=np.clip(ir_only.truth[steps, :2], 0.0, np.nextafter(np.asarray(world.size), 0.0)), readings=readings, size=world.size)
+    high = np.nextafter(np.asarray(world.size), 0.0)
+    true_xy = np.clip(ir_only.truth[steps, :2], 0.0, high)
+    xy = true_xy.copy() if positions == "true" else np.clip(xy, 0.0, high)
+    data = JoistSamples(xy=xy, true_xy=true_xy, readings=readings, size=world.size)
     estimated = angle is None
     if estimated:
         path = np.clip(ir_only.estimates[np.asarray(log.steps), :2], 0.0, np.nextafter(np.asarray(world.size), 0.0))
@@ -355,8 +414,10 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
         train_config = TrainConfig(seed=int(seed), patience=TrainConfig().max_epochs)
     joist_map, train, _split = fit_joist_map(data, encoding, train_config, progress=progress)
     rerun_options = {"joist_map": RoomClippedMap(joist_map, world.size), "joist_likelihood": likelihood}
+    sigma = float("nan")
     if likelihood != "mixture":
-        rerun_options["joist"] = {"sigma": float(learned_sigma)}
+        sigma = float(learned_sigma)
+    rerun_options["joist"] = {"floor": float(learned_floor)} | ({} if likelihood == "mixture" else {"sigma": sigma})
     if drive == "same":
         test_seed, compared = seed, ir_only
     else:
@@ -387,6 +448,9 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
         "training_seconds": float(train.seconds),
         "epochs": int(train.epochs),
         "mse_training_drive": trajectory_metrics(ir_only.estimates[:lap], ir_only.truth[:lap])["mse"],
+        "sample_error_across": float(np.sqrt(np.mean((world.joists.across(*data.xy.T) - world.joists.across(*data.true_xy.T)) ** 2))),
+        "angle_error": float(abs((float(angle) - world.joists.angle + np.pi / 2) % np.pi - np.pi / 2)),
+        "learned_sigma": sigma,
     }
     return TrainingResult(ir_only, data, joist_map, train, float(angle), estimated, with_map, metrics, compared)
 
@@ -401,9 +465,20 @@ class TrainingTask:
     max_epochs: int = 1000
     draw: str = "steps"
     learned_sigma: float = 0.5
-    likelihood: str = "gaussian"
+    likelihood: str = "mixture"
     laps: int = 1
     drive: str = "same"
+    positions: str = "drawn"
+    learned_floor: float = 0.25
+
+    def __post_init__(self):
+        if self.drive not in TRAINING_DRIVES:
+            raise ValueError(f"drive must be one of {', '.join(TRAINING_DRIVES)}, got {self.drive!r}")
+        if self.draw not in DRAWS:
+            raise ValueError(f"draw must be one of {', '.join(DRAWS)}, got {self.draw!r}")
+        if self.positions not in TRAINING_POSITIONS:
+            raise ValueError(f"positions must be one of {', '.join(TRAINING_POSITIONS)}, got {self.positions!r}")
+        check_rerun_likelihood(self.likelihood, self.learned_sigma, self.learned_floor)
 
     def __call__(self, seed: int) -> dict:
         from msslam_teach.learning import TrainConfig
@@ -412,5 +487,5 @@ class TrainingTask:
         config = TrainConfig(seed=int(seed), max_epochs=self.max_epochs, patience=self.max_epochs, threads=1)
         res = train_joist_map_from_slam(seed, self.map, self.particles, self.samples, train_config=config,
                                         learned_sigma=self.learned_sigma, draw=self.draw, likelihood=self.likelihood, laps=self.laps,
-                                        drive=self.drive)
+                                        drive=self.drive, positions=self.positions, learned_floor=self.learned_floor)
         return dict(res.metrics)
