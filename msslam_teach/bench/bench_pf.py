@@ -7,6 +7,11 @@ slower from 10² to 10⁴ particles; here the ratios show how far from that we
 are. Steps are replayed from one recorded simulated run, so every particle
 count sees the same readings.
 
+``step_100_in_numpy_calls`` divides the 100-particle step's CPU time by
+that of one tiny NumPy call timed alongside it (:func:`numpy_call_seconds`):
+a measure of how much work the step is that does not move with the
+machine's speed, for comparing figures taken on different days.
+
 The machine is shared and noisy, so the particle counts take turns: each
 round replays the steps once at every count (the 100-particle filter several
 times, its replay being short), and the figures are the median and the best
@@ -67,6 +72,21 @@ def step_seconds(n_particles: int, steps, world, repeat: int = 3, sensors=SENSOR
     return float(np.median([replay_seconds(n_particles, steps, world, r + 1, sensors, **options) for r in range(repeat)]))
 
 
+def numpy_call_seconds(calls: int = 2000) -> float:
+    """Mean seconds of one tiny NumPy call (``np.add`` on 100 elements into a given array).
+
+    A yardstick for the machine: a 100-particle step is mostly a few
+    hundred such calls, so the step time divided by this one says how much
+    work the step is, whatever the machine's speed or load at the moment.
+    """
+    a, b, out = np.ones(100), np.ones(100), np.empty(100)
+    add = np.add
+    t0 = time.process_time()
+    for _ in range(calls):
+        add(a, b, out=out)
+    return (time.process_time() - t0) / calls
+
+
 def interleaved(steps, world, rounds: int, small_repeat: int, counts=COUNTS) -> dict:
     """``{n: (rounds,) array}`` of step seconds, the counts taking turns round by round.
 
@@ -94,8 +114,13 @@ def run(quick: bool = False) -> dict:
     med = {n: float(np.median(v)) for n, v in t.items()}
     best = {n: float(v.min()) for n, v in t.items()}
     # a longer run of the 100-particle filter alone for its steps per second
-    both = np.asarray([replay_times(100, steps, world, r) for r in range(10 if quick else 60)])
+    both, yardstick = [], []
+    for r in range(10 if quick else 60):
+        both.append(replay_times(100, steps, world, r))
+        yardstick.append(numpy_call_seconds())
+    both = np.asarray(both)
     t100, cpu100 = both[:, 0], both[:, 1]
+    call = float(np.median(yardstick))
     repeat = 2 if quick else 9
     t_mean = step_seconds(100, steps, world, repeat=repeat, estimate="weighted_mean")
     t_no_ir = step_seconds(100, steps, world, repeat=repeat, sensors=("joist", "light", "compass", "gyro", "encoder"))
@@ -120,6 +145,8 @@ def run(quick: bool = False) -> dict:
         "steps_per_second_100": float(1.0 / np.median(t100)),
         "steps_per_second_100_best": float(1.0 / t100.min()),
         "steps_per_second_100_cpu_time": float(1.0 / np.median(cpu100)),
+        "numpy_call_seconds": call,
+        "step_100_in_numpy_calls": float(np.median(cpu100)) / call,
         "steps_per_second_100_weighted_mean_estimate": 1.0 / t_mean,
         "steps_per_second_100_without_ir": 1.0 / t_no_ir,
         "ir_corner_extraction_seconds": t_corners,
