@@ -191,7 +191,9 @@ def test_the_rerun_scores_the_learned_map_as_a_chance_of_a_joist_with_a_high_flo
     res = train_joist_map_from_slam(4, samples=400, train_config=cfg, drive="new")
     joist = res.with_map.extras["algorithm"].sensors["joist"]
     assert isinstance(joist.model, LearnedJoistLikelihood)  # the default is the mixture
-    assert joist.model.model.config.floor == 0.25 and np.isnan(res.metrics["learned_sigma"])
+    assert joist.model.model.config.floor == 0.25
+    # every metric is a finite number (a sweep summarises them all)
+    assert all(np.isfinite(v) for v in res.metrics.values())
     # the floor bounds what one reading can do: over the room no weight drops below 0.25,
     # and a joist reading is likelier where the map expects a joist than where it does not
     xy = np.stack(np.meshgrid(np.linspace(0, 99, 40), np.linspace(0, 99, 40)), -1).reshape(-1, 2)
@@ -206,7 +208,7 @@ def test_the_rerun_scores_the_learned_map_as_a_chance_of_a_joist_with_a_high_flo
     # the earlier design is one argument away: eq. 5.3 around the expected reading, σ 0.5, floor 0.05
     old = train_joist_map_from_slam(4, samples=400, train_config=cfg, drive="new", likelihood="gaussian", learned_floor=0.05)
     cfg_old = old.with_map.extras["algorithm"].sensors["joist"].model.config
-    assert (cfg_old.sigma, cfg_old.floor) == (0.5, 0.05) and old.metrics["learned_sigma"] == 0.5
+    assert (cfg_old.sigma, cfg_old.floor) == (0.5, 0.05) and not isinstance(old.with_map.extras["algorithm"].sensors["joist"].model, LearnedJoistLikelihood)
     # same training half, other rerun
     np.testing.assert_array_equal(old.samples.xy, res.samples.xy)
     assert old.metrics["mse_learned"] != res.metrics["mse_learned"]

@@ -380,8 +380,8 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
         in, of the training positions' error across the joists, the
         direction the 1-D map resolves), ``angle_error`` (rad, the
         estimated joist angle against the true one, folded to
-        [0, π/2]) and ``learned_sigma`` (the σ the rerun used, NaN for the
-        mixture).
+        [0, π/2]); every value is a finite number, so a sweep can
+        summarise them.
     """
     from msslam_teach.learning import Bin1DEncoding, JoistSamples, TrainConfig, estimate_joist_angle, fit_joist_map
 
@@ -414,10 +414,7 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
         train_config = TrainConfig(seed=int(seed), patience=TrainConfig().max_epochs)
     joist_map, train, _split = fit_joist_map(data, encoding, train_config, progress=progress)
     rerun_options = {"joist_map": RoomClippedMap(joist_map, world.size), "joist_likelihood": likelihood}
-    sigma = float("nan")
-    if likelihood != "mixture":
-        sigma = float(learned_sigma)
-    rerun_options["joist"] = {"floor": float(learned_floor)} | ({} if likelihood == "mixture" else {"sigma": sigma})
+    rerun_options["joist"] = {"floor": float(learned_floor)} | ({} if likelihood == "mixture" else {"sigma": float(learned_sigma)})
     if drive == "same":
         test_seed, compared = seed, ir_only
     else:
@@ -450,7 +447,6 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
         "mse_training_drive": trajectory_metrics(ir_only.estimates[:lap], ir_only.truth[:lap])["mse"],
         "sample_error_across": float(np.sqrt(np.mean((world.joists.across(*data.xy.T) - world.joists.across(*data.true_xy.T)) ** 2))),
         "angle_error": float(abs((float(angle) - world.joists.angle + np.pi / 2) % np.pi - np.pi / 2)),
-        "learned_sigma": sigma,
     }
     return TrainingResult(ir_only, data, joist_map, train, float(angle), estimated, with_map, metrics, compared)
 
