@@ -239,3 +239,14 @@ def test_true_positions_remove_only_the_slam_error_of_the_training_set():
         from msslam_teach.slam.training import TrainingTask
 
         TrainingTask(positions="guessed")
+
+
+def test_a_training_task_with_a_bad_option_fails_when_it_is_made():
+    """A sweep with a bad §6.3 option fails at once, naming the option, not in a worker after a SLAM run."""
+    from msslam_teach.slam.training import TrainingTask
+
+    for bad, match in (({"draw": "roulette"}, "draw must be one of steps, paths"), ({"laps": 0}, "laps must be a whole number >= 1"),
+                       ({"drive": "old"}, "drive must be one of same, new"), ({"learned_floor": 1.5}, "learned_floor must be")):
+        with pytest.raises(ValueError, match=match):
+            TrainingTask(**bad)
+    assert TrainingTask(draw="paths", laps=2).laps == 2

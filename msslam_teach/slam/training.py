@@ -273,12 +273,21 @@ def repeat_route(world, laps: int):
 TRAINING_POSITIONS = ("drawn", "true")
 
 
-def check_rerun_likelihood(likelihood, learned_sigma, learned_floor) -> None:
-    """The rerun's joist likelihood settings, checked before any run (ValueError naming the bad one)."""
+def check_training_options(draw, likelihood, learned_sigma, learned_floor, laps, drive, positions) -> None:
+    """The §6.3 options, checked before any run (ValueError naming the bad one).
+
+    :func:`train_joist_map_from_slam` and :class:`TrainingTask` both call it,
+    so a sweep with a bad option fails when the task is made, not in a
+    worker after the first IR-only run.
+    """
     from msslam_teach.slam.sensors import JOIST_LIKELIHOODS
 
-    if likelihood not in JOIST_LIKELIHOODS:
-        raise ValueError(f"likelihood must be one of {', '.join(JOIST_LIKELIHOODS)}, got {likelihood!r}")
+    for name, value, allowed in (("draw", draw, DRAWS), ("likelihood", likelihood, JOIST_LIKELIHOODS),
+                                 ("drive", drive, TRAINING_DRIVES), ("positions", positions, TRAINING_POSITIONS)):
+        if value not in allowed:
+            raise ValueError(f"{name} must be one of {', '.join(allowed)}, got {value!r}")
+    if isinstance(laps, bool) or not isinstance(laps, (int, np.integer)) or laps < 1:
+        raise ValueError(f"laps must be a whole number >= 1, got {laps!r}")
     for name, value, ok, want in (("learned_sigma", learned_sigma, lambda v: v > 0, "a number > 0"),
                                   ("learned_floor", learned_floor, lambda v: 0 <= v < 1, "a number in [0, 1)")):
         if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) or not np.isfinite(value) or not ok(value):
@@ -386,13 +395,7 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
     from msslam_teach.learning import Bin1DEncoding, JoistSamples, TrainConfig, estimate_joist_angle, fit_joist_map
 
     world = load_map(map)
-    if drive not in TRAINING_DRIVES:
-        raise ValueError(f"drive must be one of {', '.join(TRAINING_DRIVES)}, got {drive!r}")
-    if isinstance(laps, bool) or not isinstance(laps, (int, np.integer)) or laps < 1:
-        raise ValueError(f"laps must be a whole number >= 1, got {laps!r}")
-    if positions not in TRAINING_POSITIONS:
-        raise ValueError(f"positions must be one of {', '.join(TRAINING_POSITIONS)}, got {positions!r}")
-    check_rerun_likelihood(likelihood, learned_sigma, learned_floor)
+    check_training_options(draw, likelihood, learned_sigma, learned_floor, laps, drive, positions)
     noise = noise or NoiseConfig()
     config = FastSLAMConfig(particles=particles, fusion=fusion)
     log = ParticleLog("joist")
@@ -468,13 +471,7 @@ class TrainingTask:
     learned_floor: float = 0.25
 
     def __post_init__(self):
-        if self.drive not in TRAINING_DRIVES:
-            raise ValueError(f"drive must be one of {', '.join(TRAINING_DRIVES)}, got {self.drive!r}")
-        if self.draw not in DRAWS:
-            raise ValueError(f"draw must be one of {', '.join(DRAWS)}, got {self.draw!r}")
-        if self.positions not in TRAINING_POSITIONS:
-            raise ValueError(f"positions must be one of {', '.join(TRAINING_POSITIONS)}, got {self.positions!r}")
-        check_rerun_likelihood(self.likelihood, self.learned_sigma, self.learned_floor)
+        check_training_options(self.draw, self.likelihood, self.learned_sigma, self.learned_floor, self.laps, self.drive, self.positions)
 
     def __call__(self, seed: int) -> dict:
         from msslam_teach.learning import TrainConfig
