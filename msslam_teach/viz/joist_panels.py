@@ -160,7 +160,7 @@ def _cached_run(encoding, map_name, data, pos_noise, sensor_noise, samples, opti
     angle = "estimate" if (encoding == "bin1d" and data == "path" and map_name == "default") else "given"
     exp = JoistExperiment(
         figure="widget", encoding=encoding, map=map_name, data=data, pos_noise=float(pos_noise), sensor_noise=float(sensor_noise),
-        samples=int(samples), optimizer=optimizer, angle=angle, max_epochs=int(max_epochs), patience=int(patience),
+        samples=int(samples), optimizer=optimizer, angle=angle, max_epochs=int(max_epochs), patience=None if patience is None else int(patience),
     )
     return run_experiment(exp, seed=int(seed))
 
@@ -180,9 +180,10 @@ def joist_panel(encoding="bin", map="default", data="random", pos_noise=0.0, sen
     -------
     (Figure, JoistRun)
     """
-    if patience is None:
-        patience = max_epochs if data == "path" else WIDGET_PATIENCE
-    run = _cached_run(encoding, map, data, round(float(pos_noise), 3), round(float(sensor_noise), 3), int(samples), optimizer, int(seed), int(max_epochs), int(patience))
+    if patience is None and data != "path":
+        patience = WIDGET_PATIENCE  # path data: None, the experiment's own rule (the whole budget)
+    run = _cached_run(encoding, map, data, round(float(pos_noise), 3), round(float(sensor_noise), 3), int(samples), optimizer, int(seed), int(max_epochs),
+                      None if patience is None else int(patience))
     return plot_run(run, mask="crossings" if data == "path" else None), run
 
 
