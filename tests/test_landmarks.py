@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from scipy.stats import multivariate_normal
 
 from msslam_teach.io.types import RangeScan
 from msslam_teach.slam.landmarks import (
@@ -69,10 +70,37 @@ def test_ekf_update_equals_a_per_particle_textbook_update():
             K = sig @ H.T @ np.linalg.inv(S)
             np.testing.assert_allclose(maps.mean[p, k], mu + K @ nu, rtol=1e-10)
             np.testing.assert_allclose(maps.cov[p, k], (np.eye(2) - K @ H) @ sig, rtol=1e-8, atol=1e-12)
-            ll += -0.5 * nu @ np.linalg.inv(S) @ nu
+            ll += multivariate_normal(mean=np.zeros(2), cov=S).logpdf(nu)  # the full density, normaliser included
         assert obs.log_likelihood[p] == pytest.approx(ll, rel=1e-10)
     # a new landmark's covariance is G R G^T
     np.testing.assert_allclose(cov0[0, 0], initial_covariance(poses[0], z0[0], R), rtol=1e-12)
+
+
+def test_weight_prefers_the_particle_whose_map_is_sure():
+    """Same innovation, different landmark covariance: |2 pi S|^(-1/2) is not a common factor.
+
+    Both particles predict the observation exactly (innovation 0), so the
+    unnormalised weight exp(-nu S^-1 nu / 2) would tie them at 1; the density
+    favours the particle whose landmark estimate is tighter, by the ratio of
+    sqrt(det S).
+    """
+    cfg = LandmarkConfig(association="known", capacity=1)
+    maps = LandmarkMaps(2, cfg)
+    poses = np.zeros((2, 3))
+    z = np.array([[30.0, 0.2]])
+    maps.observe(poses, z, ids=[0])
+    maps.cov[1, 0] *= 9.0  # particle 1 is far less sure of the landmark
+    obs = maps.observe(poses, z, ids=[0], update=False)
+    S = []
+    for p in range(2):
+        _, H = predict_observation(poses[p], maps.mean[p, 0])
+        S.append(H @ maps.cov[p, 0] @ H.T + cfg.R)
+    ratio = np.exp(obs.log_likelihood[0] - obs.log_likelihood[1])
+    assert ratio == pytest.approx(np.sqrt(np.linalg.det(S[1]) / np.linalg.det(S[0])), rel=1e-9)
+    assert ratio > 2.0
+    # an unexplained observation scores as a match at the gate's edge to an exactly known landmark
+    edge = multivariate_normal(mean=np.zeros(2), cov=cfg.R).logpdf([np.sqrt(cfg.gate) * cfg.range_sigma, 0.0])
+    assert cfg.unexplained_log_likelihood == pytest.approx(edge, rel=1e-12)
 
 
 def test_repeated_observations_converge_on_the_landmark():

@@ -179,8 +179,10 @@ class LandmarkConfig:
         (``mahalanobis`` association; 9.21 is the 99% point of chi²(2)).
     new_log_likelihood : float
         Log-likelihood an observation contributes when the particle's map
-        does not explain it (a new or ignored feature), ``-0.5 * gate`` by
-        default, so that explaining an observation well beats not at all.
+        does not explain it (a new or ignored feature); by default the
+        log density of a match at the gate's edge to a landmark known
+        exactly, ``-gate/2 - log|2 pi R|/2``, so that explaining an
+        observation well beats not at all.
     max_range : float
         Landmarks beyond this range are neither used nor expected, in.
     fov : float
@@ -233,8 +235,8 @@ class LandmarkConfig:
             raise ValueError(f"landmarks.new_distance ({self.new_distance!r}) must be >= match_distance ({self.match_distance!r})")
         if self.new_gate < self.gate:
             raise ValueError(f"landmarks.new_gate ({self.new_gate!r}) must be >= gate ({self.gate!r})")
-        if self.new_log_likelihood is not None and (not np.isfinite(self.new_log_likelihood) or self.new_log_likelihood > 0):
-            raise ValueError(f"landmarks.new_log_likelihood must be a finite number <= 0, got {self.new_log_likelihood!r}")
+        if self.new_log_likelihood is not None and (isinstance(self.new_log_likelihood, bool) or not np.isfinite(self.new_log_likelihood)):
+            raise ValueError(f"landmarks.new_log_likelihood must be a finite number (a log density), got {self.new_log_likelihood!r}")
         if int(self.removal_margin) < 1:
             raise ValueError(f"landmarks.removal_margin must be >= 1, got {self.removal_margin!r}")
         if int(self.capacity) < 1:
@@ -247,7 +249,15 @@ class LandmarkConfig:
 
     @property
     def unexplained_log_likelihood(self) -> float:
-        return -0.5 * self.gate if self.new_log_likelihood is None else float(self.new_log_likelihood)
+        """Log density given to an observation no landmark of the particle explains.
+
+        By default, the density of a match at the gate's edge (squared
+        Mahalanobis distance ``gate``) to a landmark known exactly (S = R):
+        ``-gate/2 - log|2 pi R|/2``, so that a good match beats no match.
+        """
+        if self.new_log_likelihood is not None:
+            return float(self.new_log_likelihood)
+        return float(-0.5 * self.gate - 0.5 * np.log((2.0 * np.pi) ** 2 * np.linalg.det(self.R)))
 
 
 @dataclass
@@ -490,7 +500,11 @@ class LandmarkMaps:
         nu = z[None, :, :] - z_hat
         nu[..., 1] = wrap_angle(nu[..., 1])
         d2 = quadratic2(nu, Si)
-        ll = np.where(matched, -0.5 * d2, cfg.unexplained_log_likelihood).sum(axis=1)
+        # the full Gaussian density N(nu; 0, S): S = H Sigma H^T + R differs per
+        # particle, so its normaliser |2 pi S|^(-1/2) is not a common factor
+        # (FastSLAM 1.0, Montemerlo et al. 2002; Probabilistic Robotics, Table 13.1)
+        log_norm = -0.5 * np.log((2.0 * np.pi) ** 2 * det2(S))
+        ll = np.where(matched, log_norm - 0.5 * d2, cfg.unexplained_log_likelihood).sum(axis=1)
         # a slot is "seen" this step if an observation matched it
         seen_now = np.zeros_like(self.valid)
         pp, kk = np.nonzero(matched)
