@@ -16,7 +16,9 @@ grading run executes the whole notebook.
 from __future__ import annotations
 
 import filecmp
+import importlib.util
 import json
+import re
 import shutil
 from pathlib import Path
 
@@ -114,6 +116,75 @@ def test_assign_rejects_bad_master(tmp_path):
         grading.assign(tmp_path / "nope.ipynb", tmp_path / "out")
     with pytest.raises(ValueError, match="ipynb"):
         grading.assign(tmp_path / "master.txt", tmp_path / "out")
+
+
+VARIANTS = ROOT / "tests" / "exercise_variants"
+
+
+def load_variants(stem: str):
+    path = VARIANTS / f"{stem}.py"
+    spec = importlib.util.spec_from_file_location(f"exercise_variants_{stem}", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def answer_cells(nb) -> dict:
+    """The solution cells of each question: those between the previous check and ``grader.check("qN")``."""
+    out, pending = {}, []
+    for cell in nb.cells:
+        if cell.cell_type != "code":
+            continue
+        m = re.fullmatch(r'\s*grader\.check\("(q\w+)"\)\s*', cell.source)
+        if m:
+            out[m.group(1)] = pending
+            pending = []
+        elif "otter_assign_solution_cell" in cell.metadata.get("tags", []):
+            pending.append(cell)
+    return out
+
+
+def put_answer(cells: dict, question: str, source) -> None:
+    sources = [source] if isinstance(source, str) else list(source)
+    assert question in cells, f"no question {question!r} in the notebook (has {sorted(cells)})"
+    assert len(sources) == len(cells[question]), f"{question} has {len(cells[question])} answer cells, the variant gives {len(sources)}"
+    for cell, src in zip(cells[question], sources):
+        cell.source = src
+
+
+def test_every_set_asks_four_questions_and_one_for_reasoning(graded):
+    for master in MASTERS:
+        questions = graded(master)["solved"].questions
+        assert len(questions) >= 4, f"{master.stem} asks {len(questions)} questions, at least 4 expected"
+        assert (VARIANTS / f"{master.stem}.py").is_file(), f"tests/exercise_variants/{master.stem}.py is missing"
+        reasoning = load_variants(master.stem).REASONING
+        assert reasoning and set(reasoning) <= set(questions), f"{master.stem}: REASONING {reasoning} must name its questions"
+        points = [possible for _, possible in questions.values()]
+        assert len(set(points)) > 1, f"{master.stem}: every question is worth {points[0]}: points follow the difficulty"
+
+
+@pytest.mark.parametrize("master", MASTERS, ids=[m.stem for m in MASTERS])
+def test_variants_are_judged_by_their_idea(master, graded, tmp_path):
+    """Another correct method scores full marks; a student's wrong idea loses its question's points."""
+    res = graded(master)
+    variants = load_variants(master.stem)
+    wrong = variants.WRONG
+    assert wrong["question"] not in variants.ALTERNATIVES
+    assert variants.ALTERNATIVES, f"{master.stem}: no alternative correct method to accept"
+    _, solved = grading.autograder_files(res["zip"].parent, master.stem)
+    nb = nbformat.read(solved, as_version=4)
+    cells = answer_cells(nb)
+    for question, source in variants.ALTERNATIVES.items():
+        put_answer(cells, question, source)
+    put_answer(cells, wrong["question"], wrong["answer"])
+    path = tmp_path / f"{master.stem}.ipynb"
+    nbformat.write(nb, path)
+    got = grading.grade_with_autograder(path, res["zip"])
+    for question, (score, possible) in got.questions.items():
+        if question == wrong["question"]:
+            assert score < possible, f"{master.stem} {question}: the wrong idea ({wrong['idea']}) scored full marks"
+        else:
+            assert score == possible, f"{master.stem} {question}: {score}/{possible} for a correct answer"
 
 
 def test_grade_partial_answer_scores_between(tmp_path, graded):
