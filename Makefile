@@ -14,7 +14,7 @@ PYTHON      ?= python3
 TORCH_SPEC  ?= torch==2.13.0
 TORCH_INDEX ?=
 
-.PHONY: demo test book clean-book install assign lab release
+.PHONY: demo test test-fast lint format book clean-book install assign lab release
 
 install: $(STAMP)
 
@@ -36,8 +36,22 @@ $(STAMP): pyproject.toml
 demo: $(STAMP)
 	$(VENV)/bin/msslam-teach demo
 
+# everything CI runs: the linter and formatter check, then every test (book build, browsers, tools)
 test: $(STAMP)
 	$(PY) -m pytest -q -n 2 --dist loadgroup
+
+# a contributor's fast lane: the tests that are not slow and need no browser or outside tool
+test-fast: $(STAMP)
+	$(PY) -m pytest -q -n 2 --dist loadgroup -m "not slow and not tool and not browser"
+
+lint: $(STAMP)
+	$(VENV)/bin/ruff check msslam_teach tests book/_ext
+	$(VENV)/bin/ruff format --check msslam_teach tests book/_ext
+
+# rewrite the code in the project's format (what `make lint` checks)
+format: $(STAMP)
+	$(VENV)/bin/ruff check --fix msslam_teach tests book/_ext
+	$(VENV)/bin/ruff format msslam_teach tests book/_ext
 
 book: $(STAMP)
 	$(VENV)/bin/jupyter-book build book -W -n --keep-going

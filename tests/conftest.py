@@ -68,9 +68,39 @@ def built_book(tmp_path_factory):
 BOOK_FILES = {"test_book.py", "test_book_browser.py", "test_classroom_release.py"}
 
 
+# Test tiers (markers registered in pyproject.toml). `make test-fast` runs what carries none of
+# them, `make test` (CI) runs everything. A test may carry its marker itself; otherwise its
+# file's tier applies, or SLOW_TESTS names it. A test that takes more than about 3 s on a quiet
+# 2-core machine is slow.
+TIERS = {
+    "test_book.py": "slow",  # builds the whole book
+    "test_classroom_release.py": "slow",  # needs the built book
+    "test_grading.py": "slow",  # executes every exercise notebook through otter
+    "test_learning_accuracy.py": "slow",  # trains the joist networks
+    "test_development_record.py": "slow",  # reruns a FastSLAM development seed
+    "test_slam_training.py": "slow",  # FastSLAM runs that train the joist map
+    "test_twins_pf_joist.py": "slow",  # draws whole particle-filter and network twins
+    "test_firmware.py": "tool",  # avr-gcc, simavr
+    "test_classroom_grade.py": "tool",  # the sandbox's Linux namespaces; a class of submissions
+    "test_book_browser.py": "browser",
+    "test_student_lab.py": "browser",  # JupyterLab in Chromium
+}
+SLOW_TESTS = {
+    "test_protocol.py::test_bounded_fuzz_run_finds_no_failure",
+    "test_grid.py::test_three_d_grid_localizes_with_compass",
+    "test_twins_grid_lab.py::test_in_place_redraw_matches_a_fresh_figure",
+}
+TIER_MARKERS = ("slow", "tool", "browser")
+
+
 @pytest.hookimpl(tryfirst=True)
 def pytest_collection_modifyitems(config, items):
     for item in items:
         name = item.path.name
         group = "book" if name in BOOK_FILES else name
         item.add_marker(pytest.mark.xdist_group(group))
+        if any(item.get_closest_marker(m) for m in TIER_MARKERS):
+            continue
+        tier = TIERS.get(name) or ("slow" if f"{name}::{item.originalname}" in SLOW_TESTS else None)
+        if tier:
+            item.add_marker(getattr(pytest.mark, tier))
