@@ -5,10 +5,20 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from msslam_teach.experiments.metrics import position_errors
 from msslam_teach.experiments.simulate import simulate_run
 from msslam_teach.experiments.sweep import sweep
-from msslam_teach.localization.kidnap import KidnapConfig, KidnapDetector, cloud_likelihood, recovery_steps
+from msslam_teach.localization.kidnap import (
+    DetectorConfig,
+    FeatureMissConfig,
+    FeatureMissDetector,
+    KidnapConfig,
+    KidnapDetector,
+    LikelihoodRatioConfig,
+    LikelihoodRatioDetector,
+    cloud_likelihood,
+    recovery_steps,
+)
+from msslam_teach.metrics import position_errors
 
 KIDNAP = (32, 48)  # mid-route (64 steps): carried from the top leg to the right leg
 
@@ -34,14 +44,14 @@ def test_kidnapping_detected_and_recovered_on_16_of_20_seeds():
 
 
 def test_detector_needs_consecutive_low_steps():
-    d = KidnapDetector(KidnapConfig(threshold=0.3, patience=3, warmup=2, veto=0.0))
+    d = LikelihoodRatioDetector(LikelihoodRatioConfig(threshold=0.7, patience=3, quiet=2, sensor_threshold=1.0))
     healthy = {"ir": 0.6, "light": 0.8}
     assert not any(d.update(healthy) for _ in range(10))
     low = {"ir": 0.05, "light": 0.1}
     # two low steps, one healthy, two low: never three in a row
     seq = [low, low, healthy, low, low]
     assert not any(d.update(s) for s in seq)
-    d2 = KidnapDetector(KidnapConfig(threshold=0.3, patience=3, warmup=0, veto=0.0))
+    d2 = LikelihoodRatioDetector(LikelihoodRatioConfig(threshold=0.7, patience=3, quiet=0, sensor_threshold=1.0))
     for _ in range(5):
         d2.update(healthy)
     assert [d2.update(low) for _ in range(3)] == [False, False, True]
@@ -49,12 +59,14 @@ def test_detector_needs_consecutive_low_steps():
 
 
 def test_detector_veto_and_ignored_sensors():
-    d = KidnapDetector(KidnapConfig(threshold=0.3, patience=2, warmup=0, veto=0.1))
+    d = LikelihoodRatioDetector(LikelihoodRatioConfig(threshold=0.7, patience=2, quiet=0, sensor_threshold=0.9))
     for _ in range(5):
         d.update({"ir": 0.6, "joist": 1.0, "light": 0.7, "compass": 0.9})
-    # joist and light agree by chance, IR finds the cloud impossible: geometric mean 0.31 > 0.3
+    # joist and light agree by chance, IR finds the cloud impossible: geometric mean 0.31, a drop of 0.69 < 0.7,
+    # but IR's own drop is 0.97 > 0.9
     lost = {"ir": 0.02, "joist": 1.0, "light": 0.7, "compass": 0.01}
     assert d.update(lost) is False and d.update(lost) is True
+    assert d.ratio == pytest.approx((0.02 / 0.6 * 1.0 * 1.0) ** (1 / 3)) and d.evidence == pytest.approx(1 - d.ratio)
     assert "compass" not in d.baseline
     # NaN scores (no opinion) neither count nor raise
     assert d.update({"ir": float("nan")}) is False and np.isnan(d.ratio)
@@ -72,6 +84,41 @@ def test_cloud_likelihood_and_recovery_steps():
 
 
 def test_bad_kidnap_config():
-    for bad in (dict(threshold=0.0), dict(patience=0), dict(smoothing=2.0), dict(keep=1.0), dict(veto=-0.5)):
+    for bad in (dict(threshold=0.0), dict(threshold=1.0), dict(patience=0), dict(patience=True), dict(quiet=-1), dict(smoothing=2.0),
+                dict(keep=1.0), dict(sensor_threshold=0.0), dict(sensor_threshold=1.5)):
         with pytest.raises(ValueError):
-            KidnapConfig(**bad)
+            LikelihoodRatioConfig(**bad)
+    for bad in (dict(threshold=1.5), dict(patience=0), dict(quiet=2.5), dict(rule="max"), dict(surprise=0.0), dict(map_feature_weight=-1.0)):
+        with pytest.raises(ValueError):
+            FeatureMissConfig(**bad)
+    with pytest.raises(ValueError, match="kidnap threshold must be a finite number in \\(0, 1\\), got 1.5"):
+        FeatureMissConfig(threshold=1.5)
+    with pytest.raises(ValueError, match="FeatureMissConfig"):
+        FeatureMissDetector(LikelihoodRatioConfig())
+    with pytest.raises(ValueError, match="LikelihoodRatioConfig"):
+        LikelihoodRatioDetector(FeatureMissConfig())
+
+
+def test_one_family_one_convention():
+    """Both detectors share one config shape and fire when their evidence exceeds the threshold."""
+    assert KidnapConfig is LikelihoodRatioConfig and KidnapDetector is LikelihoodRatioDetector  # the former names
+    shared = ("threshold", "patience", "quiet")
+    for cls in (LikelihoodRatioConfig, FeatureMissConfig):
+        assert issubclass(cls, DetectorConfig)
+        assert tuple(cls.__dataclass_fields__)[:3] == shared
+    # feature-miss: evidence = missed / expected; 3 of 5 missed (0.6) is not above 0.6, 4 of 5 is
+    f = FeatureMissDetector(FeatureMissConfig(threshold=0.6, patience=2, quiet=3))
+    fired = [f.update(t, m, 5.0) for t, m in enumerate([3.0, 4.0, 4.0, 4.0, 4.0, 4.0, 4.0, 0.0])]
+    assert fired == [False, False, True, False, False, False, False, False]
+    assert f.detections == [2] and f.evidence[:2] == [0.6, 0.8]
+    # always above: fires every patience steps, then stays quiet for 3 (steps 2-4 and 7-9)
+    f2 = FeatureMissDetector(FeatureMissConfig(threshold=0.6, patience=2, quiet=3))
+    assert [f2.update(t, 4.0, 5.0) for t in range(11)] == [False, True, False, False, False, False, True, False, False, False, False]
+    # nothing expected: NaN evidence, the streak is kept (one step above, a blind step, one above: fires)
+    f3 = FeatureMissDetector(FeatureMissConfig(threshold=0.5, patience=2, quiet=0))
+    assert [f3.update(0, 3.0, 4.0), f3.update(1, 0.0, 0.0), f3.update(2, 3.0, 4.0)] == [False, False, True]
+    # likelihood ratio: the same direction, the drop 1 - ratio above the threshold
+    for threshold, fires in ((0.7, False), (0.4, True)):
+        d = LikelihoodRatioDetector(LikelihoodRatioConfig(threshold=threshold, patience=1, quiet=0, sensor_threshold=1.0))
+        d.update({"ir": 1.0})
+        assert d.update({"ir": 0.5}) is fires and d.evidence == pytest.approx(0.5)

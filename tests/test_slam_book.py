@@ -19,7 +19,6 @@ import pytest
 
 from msslam_teach.experiments.metrics import position_errors, trajectory_metrics
 from msslam_teach.slam.experiments import KIDNAP, TABLES, THESIS, run_experiment
-from msslam_teach.slam.robustness import KidnapConfig
 from msslam_teach.viz import slam_book as sb
 from msslam_teach.world import builtin_map
 
@@ -350,7 +349,7 @@ def test_kidnap_panel_uses_the_detector_settings():
     panel.controls["consecutive"].value = 4
     panel.controls["rule"].value = "sum"
     cfg = panel.run.monitor.config
-    assert cfg.consecutive == 4 and cfg.rule == "sum" and panel.redraws == 3
+    assert cfg.patience == 4 and cfg.rule == "sum" and panel.redraws == 3
     # a stricter detector never fires earlier
     strict = sb.plot_kidnap_run(threshold=0.6, consecutive=4)[1].monitor.detections
     loose = sb.plot_kidnap_run(threshold=0.6, consecutive=1)[1].monitor.detections

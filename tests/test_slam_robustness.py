@@ -5,7 +5,8 @@ import pytest
 
 from msslam_teach.experiments.simulate import simulate_run
 from msslam_teach.slam.experiments import FIGURES, KIDNAP, run_experiment
-from msslam_teach.slam.robustness import KidnapConfig, failure_metrics, kidnap_outcome
+from msslam_teach.localization.kidnap import FeatureMissConfig
+from msslam_teach.slam.robustness import failure_metrics, kidnap_outcome
 
 
 def test_failure_metrics_by_hand():
@@ -46,7 +47,7 @@ def test_kidnapping_is_detected_and_recovered_from():
 
 
 def test_without_recovery_the_filter_stays_lost():
-    run = run_experiment(FIGURES["C.3"], 0, kidnap_config=KidnapConfig(recover=False))
+    run = run_experiment(FIGURES["C.3"], 0, kidnap_config=FeatureMissConfig(recover=False))
     assert run.metrics["detected"]
     err = np.hypot(*(run.estimates[KIDNAP[0] + 5 :, :2] - run.truth[KIDNAP[0] + 5 :, :2]).T)
     assert np.median(err) > 20.0
@@ -65,7 +66,7 @@ def test_a_failed_sensor_does_not_look_like_a_kidnapping():
     sensors = ("ir", "joist", "light", "compass")
     failed = SlamExperiment("fail", "IR fails, no kidnapping", sensors, failures={"ir": (FAIL_STEP, None)})
     for seed in (13, 14):  # the two seeds whose ratio comes closest to the threshold after the failure
-        monitor = KidnapMonitor(KidnapConfig(recover=False))
+        monitor = KidnapMonitor(FeatureMissConfig(recover=False))
         expected.clear()
         run_experiment(failed, seed, hooks=[monitor, count])
         ratios = np.array(monitor.ratios)
@@ -89,11 +90,11 @@ def test_kidnap_outcome_by_hand():
 
 def test_kidnap_config_is_validated():
     with pytest.raises(ValueError, match="threshold"):
-        KidnapConfig(threshold=1.5)
-    with pytest.raises(ValueError, match="consecutive"):
-        KidnapConfig(consecutive=0)
+        FeatureMissConfig(threshold=1.5)
+    with pytest.raises(ValueError, match="patience"):
+        FeatureMissConfig(patience=0)
     with pytest.raises(ValueError, match="rule"):
-        KidnapConfig(rule="max")
+        FeatureMissConfig(rule="max")
 
 
 def test_failure_sweep_compares_the_configurations_at_each_failure_step():

@@ -125,7 +125,7 @@ class LocalizeTask:
         import numpy as np
 
         from msslam_teach.commands._common import detections_of, kidnap_hooks, kidnap_report
-        from msslam_teach.experiments.metrics import CONVERGENCE_WITHIN, converged_step, position_errors
+        from msslam_teach.metrics import CONVERGENCE_WITHIN, converged_step, position_errors
         from msslam_teach.experiments.simulate import prepare_run, run_prepared
 
         opts = dict(self.options)
@@ -153,7 +153,7 @@ class LocalizeTask:
 
 def run(args) -> int:
     from msslam_teach.commands._common import prepare_checked, setup_run, show_progress
-    from msslam_teach.experiments.metrics import CONVERGENCE_HOLD, CONVERGENCE_TOLERANCE, CONVERGENCE_WITHIN
+    from msslam_teach.metrics import CONVERGENCE_HOLD, CONVERGENCE_TOLERANCE, CONVERGENCE_WITHIN
 
     given = method_options(args)
     sensors = args.sensors if args.sensors is not None else tuple(DEFAULT_SENSORS.split(","))

@@ -2,7 +2,7 @@
 
 from msslam_teach.experiments.baselines import DeadReckoning
 from msslam_teach.experiments.methods import METHODS, get_method, method_names
-from msslam_teach.experiments.metrics import heading_errors, position_errors, trajectory_metrics
+from msslam_teach.metrics import heading_errors, position_errors, trajectory_metrics
 from msslam_teach.experiments.runner import RunResult, run
 from msslam_teach.experiments.simulate import SimulationTask, parse_sensors, simulate_run
 from msslam_teach.experiments.sweep import SweepResult, paired_difference, summarize, sweep

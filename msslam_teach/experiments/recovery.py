@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from msslam_teach.experiments.metrics import CONVERGENCE_HOLD, CONVERGENCE_TOLERANCE, CONVERGENCE_WITHIN, converged_index, position_errors
+from msslam_teach.metrics import CONVERGENCE_HOLD, CONVERGENCE_TOLERANCE, CONVERGENCE_WITHIN, converged_index, position_errors
 from msslam_teach.experiments.simulate import simulate_run
 from msslam_teach.experiments.sweep import summarize, sweep
 

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from msslam_teach.experiments.metrics import trajectory_metrics
+from msslam_teach.metrics import trajectory_metrics
 from msslam_teach.io.types import Control
 
 

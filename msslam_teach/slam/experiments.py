@@ -31,7 +31,8 @@ from msslam_teach.experiments.sweep import paired_difference, summarize, sweep
 from msslam_teach.experiments.sweep import seed_list as sweep_seeds
 from msslam_teach.sim.config import NoiseConfig
 from msslam_teach.slam.fastslam import DEFAULT_ESTIMATE
-from msslam_teach.slam.robustness import KidnapConfig, KidnapMonitor, failure_metrics, kidnap_outcome
+from msslam_teach.localization.kidnap import FeatureMissConfig
+from msslam_teach.slam.robustness import KidnapMonitor, failure_metrics, kidnap_outcome
 
 DEFAULT_FUSION = "product"
 FAIL_STEP = 32
@@ -209,7 +210,7 @@ class SlamRun:
 
 
 def run_experiment(experiment: SlamExperiment, seed: int = 0, particles: int = 100, fusion: str = DEFAULT_FUSION, map="default",
-                   noise: NoiseConfig | None = None, recorder=None, progress: bool = False, kidnap_config: KidnapConfig | None = None,
+                   noise: NoiseConfig | None = None, recorder=None, progress: bool = False, kidnap_config: FeatureMissConfig | None = None,
                    hooks=None, **options) -> SlamRun:
     """Run one experiment on one seed.
 
@@ -226,7 +227,7 @@ def run_experiment(experiment: SlamExperiment, seed: int = 0, particles: int = 1
         The simulator's noise (§3.3 by default); the sensor models take
         their sigmas from it.
     recorder : Recorder, optional
-    kidnap_config : KidnapConfig, optional
+    kidnap_config : FeatureMissConfig, optional
         Settings of the kidnap monitor (experiments with ``kidnap`` only).
     hooks : list, optional
         Extra FastSLAM hooks.
@@ -355,7 +356,7 @@ def table(name: str, seeds=20, particles: int = 100, fusion: str = DEFAULT_FUSIO
     }
 
 
-def kidnap_trials(seeds=20, particles: int = 100, fusion: str = DEFAULT_FUSION, kidnap=KIDNAP, kidnap_config: KidnapConfig | None = None,
+def kidnap_trials(seeds=20, particles: int = 100, fusion: str = DEFAULT_FUSION, kidnap=KIDNAP, kidnap_config: FeatureMissConfig | None = None,
                   executor=None, progress: bool = False, **options) -> dict:
     """Fig. C.3 over many seeds: how often is the kidnapping detected and recovered from?
 

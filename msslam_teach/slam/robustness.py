@@ -20,7 +20,10 @@ predicted particles,
   likelihood for the reading is below ``surprise``,
 
 and declares a kidnapping when the missed fraction stays above
-``threshold`` for ``consecutive`` steps. It then recovers as the thesis
+``threshold`` for ``patience`` steps: the feature-miss member of the
+kidnap-detector family (:mod:`msslam_teach.localization.kidnap`, one
+convention for all: a kidnapping is evidence above a threshold, settings
+:class:`~msslam_teach.localization.kidnap.FeatureMissConfig`). It then recovers as the thesis
 does: new particles are drawn in proportion to the combined probability
 map of the joist and light sensors (their ``likelihood_grid`` at the
 compass heading, summed as in Alg. 5), and every new particle keeps a copy
@@ -30,11 +33,11 @@ still right.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from msslam_teach.experiments.metrics import converged_index, position_errors
+from msslam_teach import seeds
+from msslam_teach.localization.kidnap import FeatureMissConfig, FeatureMissDetector
+from msslam_teach.metrics import converged_index, position_errors
 
 
 # -- sensor failure ----------------------------------------------------------------
@@ -67,70 +70,6 @@ def failure_metrics(estimates, truth, first_step: int) -> dict:
 
 
 # -- kidnapping ------------------------------------------------------------------------
-@dataclass(frozen=True)
-class KidnapConfig:
-    """Settings of the kidnap detector and its recovery (App. C.2).
-
-    Parameters
-    ----------
-    threshold : float
-        Missed fraction of the expected features above which a step looks
-        like a kidnapping, in (0, 1).
-    consecutive : int
-        Steps in a row above the threshold before a kidnapping is declared
-        (the thesis' count against false positives).
-    surprise : float
-        A known-map sensor's feature counts as missed for a particle whose
-        likelihood for the reading is below this (the models' likelihoods
-        run from a small floor to about 1).
-    map_feature_weight : float
-        How many IR landmarks one known-map feature counts for. The IR map
-        is learned and its corners are often not extracted (a scan without
-        corners misses every expected landmark), while a known map is
-        certain, so its features count more (3 by default).
-    cooldown : int
-        Steps after a recovery before the detector may fire again.
-    rule : str
-        How the recovery map combines the sensors' probability maps:
-        ``product`` (default: the cells where the sensors agree, the
-        Venn-diagram view of thesis §5.1.3) or ``sum`` (the additive map of
-        Alg. 5, which spends particles on cells only one sensor likes).
-    map_sensors : tuple of str
-        The sensors whose probability maps are combined (the thesis: joist
-        and light; ``ir`` adds the map of the learned landmarks).
-    heading_sigma : float
-        Spread of the new particles' headings around the compass, rad.
-    recover : bool
-        Regenerate the particles on detection (False: only detect).
-    """
-
-    threshold: float = 0.6
-    consecutive: int = 2
-    surprise: float = 0.1
-    map_feature_weight: float = 3.0
-    cooldown: int = 4
-    rule: str = "product"
-    map_sensors: tuple = ("joist", "light")
-    heading_sigma: float = 0.05
-    recover: bool = True
-
-    def __post_init__(self):
-        if not (isinstance(self.threshold, (int, float)) and 0 < self.threshold < 1):
-            raise ValueError(f"kidnap threshold must be in (0, 1), got {self.threshold!r}")
-        for name in ("consecutive", "cooldown"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < (1 if name == "consecutive" else 0):
-                raise ValueError(f"kidnap {name} must be a whole number >= {1 if name == 'consecutive' else 0}, got {v!r}")
-        if isinstance(self.map_feature_weight, bool) or not isinstance(self.map_feature_weight, (int, float)) or not np.isfinite(self.map_feature_weight) or self.map_feature_weight < 0:
-            raise ValueError(f"kidnap map_feature_weight must be a finite number >= 0, got {self.map_feature_weight!r}")
-        if not (isinstance(self.surprise, (int, float)) and 0 < self.surprise < 1):
-            raise ValueError(f"kidnap surprise must be in (0, 1), got {self.surprise!r}")
-        if self.rule not in ("sum", "product"):
-            raise ValueError(f"kidnap recovery rule must be sum or product, got {self.rule!r}")
-        if not (isinstance(self.heading_sigma, (int, float)) and np.isfinite(self.heading_sigma) and self.heading_sigma >= 0):
-            raise ValueError(f"kidnap heading_sigma must be a finite number >= 0 rad, got {self.heading_sigma!r}")
-
-
 def feature_ratio(slam, surprise: float = 0.1, known_sensors=("joist", "light", "compass"), map_feature_weight: float = 1.0):
     """Missed and expected features of the last step, averaged over the particles.
 
@@ -235,42 +174,33 @@ class KidnapMonitor:
     """Detect a kidnapping by the feature ratio and recover from the probability map.
 
     Use it as a FastSLAM hook: ``make_fastslam(..., hooks=[KidnapMonitor()])``
-    or ``slam.hooks.append(monitor)``.
+    or ``slam.hooks.append(monitor)``. The detection is a
+    :class:`~msslam_teach.localization.kidnap.FeatureMissDetector`.
 
     Attributes
     ----------
     ratios : list of float
-        Missed / expected features at each step (NaN when nothing was expected).
+        Missed / expected features at each step (NaN when nothing was
+        expected): the detector's evidence.
     detections : list of int
         Steps (0-based, like the estimates) at which a kidnapping was declared.
     """
 
-    def __init__(self, config: KidnapConfig | None = None, rng=None):
-        self.config = config or KidnapConfig()
-        self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng if rng is not None else 0)
-        self.ratios: list = []
-        self.detections: list = []
-        self._run = 0
-        self._quiet_until = -1
+    def __init__(self, config: FeatureMissConfig | None = None, rng=None):
+        self.detector = FeatureMissDetector(config)
+        self.config = self.detector.config
+        self.rng = seeds.generator(rng)
+        self.ratios = self.detector.evidence
+        self.detections = self.detector.detections
 
     def attach(self, slam) -> None:
         """Share the filter's random stream (so the run stays one seed)."""
         self.rng = np.random.default_rng(slam.rng.integers(2**63))
 
     def __call__(self, slam, control, scan) -> None:
-        step = slam.steps - 1
         missed, expected = feature_ratio(slam, self.config.surprise, map_feature_weight=self.config.map_feature_weight)
-        ratio = missed / expected if expected > 0 else np.nan
-        self.ratios.append(ratio)
-        if step <= self._quiet_until or not np.isfinite(ratio):
-            return
-        self._run = self._run + 1 if ratio > self.config.threshold else 0
-        if self._run >= self.config.consecutive:
-            self.detections.append(step)
-            self._run = 0
-            self._quiet_until = step + self.config.cooldown
-            if self.config.recover:
-                self.recover(slam, scan)
+        if self.detector.update(slam.steps - 1, missed, expected) and self.config.recover:
+            self.recover(slam, scan)
 
     def recover(self, slam, scan) -> bool:
         """Re-seed every particle from the combined probability map; False if no map sensor read."""
@@ -299,7 +229,7 @@ def kidnap_outcome(estimates, truth, kidnap_step: int, detections, tolerance: fl
     tolerance : float
         Re-converged means a position error below this, in.
     hold : int
-        ... for ``hold`` steps in a row (:func:`~msslam_teach.experiments.metrics.converged_index`).
+        ... for ``hold`` steps in a row (:func:`~msslam_teach.metrics.converged_index`).
 
     Returns
     -------

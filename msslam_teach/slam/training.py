@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from msslam_teach.experiments.metrics import trajectory_metrics
+from msslam_teach.metrics import trajectory_metrics
 from msslam_teach.experiments.runner import run as run_method
 from msslam_teach.sim.config import NoiseConfig, SimConfig
 from msslam_teach.sim.robot import Simulator

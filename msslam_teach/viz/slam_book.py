@@ -1427,7 +1427,7 @@ class KidnapView:
         ys = np.tile([0.0, 1.0, np.nan], len(dets))
         self.detections.set_data(xs, ys)
         m = run.metrics
-        self.title.set_text(f"threshold {t:g}, {run.monitor.config.consecutive} consecutive steps, recovery map: {run.monitor.config.rule}. "
+        self.title.set_text(f"threshold {t:g}, {run.monitor.config.patience} consecutive steps, recovery map: {run.monitor.config.rule}. "
                             f"Detected {m.get('steps_to_detect', float('nan')):g} steps after the kidnapping; "
                             f"re-converged (< 5 in) after {m.get('steps_to_converge', float('nan')):g}; false alarms {m.get('false_alarms', 0)}")
         return self
@@ -1808,9 +1808,9 @@ def plot_kidnap_run(threshold: float = 0.6, consecutive: int = 2, rule: str = "p
 def kidnap_run(threshold: float = 0.6, consecutive: int = 2, rule: str = "product", map_feature_weight: float = 3.0, seed: int = 0,
                kidnap=(60, 28)) -> BookRun:
     """The run :func:`plot_kidnap_run` draws (same arguments), without drawing it."""
-    from msslam_teach.slam.robustness import KidnapConfig
+    from msslam_teach.localization.kidnap import FeatureMissConfig
 
-    cfg = KidnapConfig(threshold=float(threshold), consecutive=int(consecutive), rule=rule, map_feature_weight=float(map_feature_weight))
+    cfg = FeatureMissConfig(threshold=float(threshold), patience=int(consecutive), rule=rule, map_feature_weight=float(map_feature_weight))
     return run_slam(("ir", "joist", "light", "compass"), seed=seed, kidnap=tuple(kidnap), kidnap_config=cfg, name="kidnap")
 
 
@@ -2082,7 +2082,7 @@ def describe_kidnap(run: BookRun) -> str:
     dets = list(mon.detections)
     found = (f"detected {m['steps_to_detect']:g} steps after the kidnapping" if m.get("detected") else "the kidnapping is never detected")
     back = (f"the error is back under 5 in after {m['steps_to_converge']:g} steps" if m.get("recovered") else "the filter does not find the robot again")
-    return (f"Kidnapped robot, detector threshold {cfg.threshold:g}, {cfg.consecutive} consecutive steps, recovery map by {cfg.rule}. "
+    return (f"Kidnapped robot, detector threshold {cfg.threshold:g}, {cfg.patience} consecutive steps, recovery map by {cfg.rule}. "
             f"(A) the room with the particles at step {dets[0] if dets else k}, (B) the whole run with the true path (solid green, with the jump "
             f"at step {k}) and the estimate (dashed blue), MSE {m['mse']:.1f} square inches; (C) the feature ratio per step (blue dots) "
             f"against the dashed threshold, with detections at steps {', '.join(map(str, dets)) or 'none'} (dotted red). "
