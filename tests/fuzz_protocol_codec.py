@@ -17,8 +17,10 @@ import atheris
 with atheris.instrument_imports():
     from msslam_teach.io import protocol
     from msslam_teach.io.virtual_robot import VirtualRobot
+    from msslam_teach.sim.robot import Simulator
+    from msslam_teach.world.builtin import load_map
 
-ROBOT = VirtualRobot("default", seed=0)
+ROBOT = VirtualRobot(Simulator(load_map("default"), seed=0))
 
 
 def check(data: bytes) -> None:

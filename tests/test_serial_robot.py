@@ -29,7 +29,7 @@ def world():
 def test_default_route_over_the_pty_and_its_log_replays_to_the_same_estimates(world, tmp_path):
     log = tmp_path / "lab.jsonl"
     controls = plan_route(world.route, world.start, 5.0).controls()
-    with VirtualRobotServer(VirtualRobot(world, seed=4), "pty") as server:
+    with VirtualRobotServer(VirtualRobot(Simulator(world, seed=4)), "pty") as server:
         assert server.url.startswith("/dev/")
         with SerialRobot(server.url, timeout=0.5, retries=3, log=log, log_header={"map": world.to_dict(), "sensors": ["ir"]}) as robot:
             assert robot.name == "virtual"
@@ -51,7 +51,7 @@ def test_default_route_over_the_pty_and_its_log_replays_to_the_same_estimates(wo
 def test_lossy_link_executes_every_command_exactly_once_and_logs_everything(world, tmp_path):
     log = tmp_path / "lossy.jsonl"
     faults = LinkFaults(drop=0.05, corrupt=0.05, seed=7)
-    vr = VirtualRobot(world, seed=1, faults=faults)
+    vr = VirtualRobot(Simulator(world, seed=1), faults=faults)
     controls = plan_route(world.route, world.start, 5.0).controls()[:33]
     with VirtualRobotServer(vr, "pty") as server:
         with SerialRobot(server.url, timeout=0.15, retries=10, log=log, log_header={"map": world.to_dict()}) as robot:
@@ -72,7 +72,7 @@ def test_lossy_link_executes_every_command_exactly_once_and_logs_everything(worl
 
 
 def test_late_replies_are_dropped_as_stale(world):
-    vr = VirtualRobot(world, seed=0, faults=LinkFaults(delay=0.25, delay_fraction=0.3, seed=3))
+    vr = VirtualRobot(Simulator(world, seed=0), faults=LinkFaults(delay=0.25, delay_fraction=0.3, seed=3))
     with VirtualRobotServer(vr, "socket") as server:
         with SerialRobot(server.url, timeout=0.1, retries=8, first_seq=100) as robot:
             for _ in range(10):
@@ -84,7 +84,7 @@ def test_late_replies_are_dropped_as_stale(world):
 
 
 def test_handshake_waits_for_a_board_that_resets_when_the_port_opens(world):
-    vr = VirtualRobot(world, seed=0, boot_seconds=0.5)
+    vr = VirtualRobot(Simulator(world, seed=0), boot_seconds=0.5)
     with VirtualRobotServer(vr, "pty") as server:
         with SerialRobot(server.url, timeout=0.1, retries=2, handshake_timeout=3.0) as robot:
             assert robot.name == "virtual" and robot.stats["retries"] >= 2 and robot.stats["bad_lines"] >= 1
@@ -92,7 +92,7 @@ def test_handshake_waits_for_a_board_that_resets_when_the_port_opens(world):
 
 
 def test_busy_robot_keeps_the_host_waiting(world):
-    vr = VirtualRobot(world, seed=0, time_scale=0.1)  # 30 in take 0.5 s, ten timeouts
+    vr = VirtualRobot(Simulator(world, seed=0), time_scale=0.1)  # 30 in take 0.5 s, ten timeouts
     with VirtualRobotServer(vr, "pty") as server:
         with SerialRobot(server.url, timeout=0.05, retries=2) as robot:
             got = robot.drive(30.0)
@@ -103,7 +103,7 @@ def test_busy_robot_keeps_the_host_waiting(world):
 
 def test_disconnect_gives_a_clear_error_and_keeps_the_log(world, tmp_path):
     log = tmp_path / "cut.jsonl"
-    vr = VirtualRobot(world, seed=0, faults=LinkFaults(disconnect_at=5))
+    vr = VirtualRobot(Simulator(world, seed=0), faults=LinkFaults(disconnect_at=5))
     controls = plan_route(world.route, world.start, 5.0).controls()
     with VirtualRobotServer(vr, "pty") as server:
         robot = SerialRobot(server.url, timeout=0.05, retries=2, log=log, log_header={"map": world.to_dict()})
@@ -120,7 +120,7 @@ def test_missing_port_is_a_clear_error():
 
 
 def test_busy_port_is_a_clear_error(world):
-    with VirtualRobotServer(VirtualRobot(world, seed=0), "pty") as server:
+    with VirtualRobotServer(VirtualRobot(Simulator(world, seed=0)), "pty") as server:
         with SerialRobot(server.url, timeout=0.2) as robot:
             with pytest.raises(PortBusyError, match="busy"):
                 SerialRobot(server.url, timeout=0.2)
@@ -142,7 +142,7 @@ def test_robot_that_never_answers():
 
 
 def test_host_checks_requests_before_sending(world):
-    with VirtualRobotServer(VirtualRobot(world, seed=0), "socket") as server:
+    with VirtualRobotServer(VirtualRobot(Simulator(world, seed=0)), "socket") as server:
         with SerialRobot(server.url, timeout=0.2) as robot:
             with pytest.raises(ValueError, match="200"):
                 robot.drive(250)
@@ -166,7 +166,7 @@ def test_cli_exits_2_with_one_line_for_a_missing_port_or_a_silent_robot(capsys):
 
 def test_cli_drives_a_route_on_the_virtual_robot(world, tmp_path, capsys):
     log = tmp_path / "cli.jsonl"
-    with VirtualRobotServer(VirtualRobot(world, seed=0), "socket") as server:
+    with VirtualRobotServer(VirtualRobot(Simulator(world, seed=0)), "socket") as server:
         assert main(["robot", server.url, "--route", "--steps", "6", "--log", str(log), "--json"]) == 0
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert out["robot"] == "virtual" and out["steps"] == 6 and out["link"]["commands"] == 1 + 1 + 1 + 18

@@ -8,6 +8,8 @@ import pytest
 from msslam_teach.cli import main
 from msslam_teach.io import protocol as P
 from msslam_teach.io.virtual_robot import LinkFaults, VirtualRobot, VirtualRobotServer, corrupt_line
+from msslam_teach.sim.robot import Simulator
+from msslam_teach.world.builtin import load_map
 
 
 # every test here must stop the threads it starts (fixture in conftest.py)
@@ -30,7 +32,7 @@ def ask(robot, seq, *fields):
 
 
 def test_commands_and_replies():
-    robot = VirtualRobot("default", seed=0)
+    robot = VirtualRobot(Simulator(load_map("default"), seed=0))
     (r,) = ask(robot, 1, "PING")
     assert (r.seq, r.command, r.values) == (1, "PING", ("1", "virtual"))
     (r,) = ask(robot, 2, "DRIVE", "5")
@@ -50,7 +52,7 @@ def test_commands_and_replies():
 
 
 def test_repeat_is_answered_from_the_cache_and_not_executed():
-    robot = VirtualRobot("default", seed=0)
+    robot = VirtualRobot(Simulator(load_map("default"), seed=0))
     first = ask(robot, 10, "DRIVE", "5")
     pose = robot.sim.true_pose()
     again = ask(robot, 10, "DRIVE", "5")
@@ -64,7 +66,7 @@ def test_repeat_is_answered_from_the_cache_and_not_executed():
 
 
 def test_bad_frames_and_long_lines_are_answered_with_errors():
-    robot = VirtualRobot("default", seed=0)
+    robot = VirtualRobot(Simulator(load_map("default"), seed=0))
     robot.receive(b"12 PING*00\n" + b"7 SCAN " + b"x" * 500 + b"\n" + b"\x00\xff\n" + b"\n")
     out = [P.parse_reply(P.parse_frame(l)) for l in robot.pending(now=float("inf")).splitlines(keepends=True)]
     assert [(r.seq, r.code) for r in out] == [(12, 1), (7, 5), (0, 2)]
@@ -84,7 +86,7 @@ def test_corrupt_line_changes_one_byte_and_never_a_newline():
 
 def test_faults_are_seeded_and_counted():
     def session(seed):
-        robot = VirtualRobot("default", seed=0, faults=LinkFaults(drop=0.2, corrupt=0.2, seed=seed))
+        robot = VirtualRobot(Simulator(load_map("default"), seed=0), faults=LinkFaults(drop=0.2, corrupt=0.2, seed=seed))
         for seq in range(50):
             robot.receive(P.encode_frame(seq, "PING"))
         return dict(robot.stats), robot.pending(now=float("inf"))
@@ -95,14 +97,14 @@ def test_faults_are_seeded_and_counted():
 
 
 def test_disconnect_at_a_step():
-    robot = VirtualRobot("default", seed=0, faults=LinkFaults(disconnect_at=2))
+    robot = VirtualRobot(Simulator(load_map("default"), seed=0), faults=LinkFaults(disconnect_at=2))
     assert len(ask(robot, 1, "SCAN")) > 1 and len(ask(robot, 2, "SCAN")) > 1
     assert ask(robot, 3, "PING") == [] and robot.stats["ignored_disconnected"] == 1
 
 
 def test_timed_motion_busy_stop_and_deadman():
     clock = FakeClock()
-    robot = VirtualRobot("default", seed=0, time_scale=1.0, clock=clock)
+    robot = VirtualRobot(Simulator(load_map("default"), seed=0), time_scale=1.0, clock=clock)
     assert ask(robot, 1, "DRIVE", "60") == []  # 10 s at 6 in/s: still moving
     assert robot.motors_on
     (r,) = ask(robot, 2, "PING")
@@ -138,7 +140,7 @@ def test_timed_motion_busy_stop_and_deadman():
 def test_server_answers_and_cleans_up(transport):
     import serial
 
-    with VirtualRobotServer(VirtualRobot("default", seed=0), transport) as server:
+    with VirtualRobotServer(VirtualRobot(Simulator(load_map("default"), seed=0)), transport) as server:
         port = serial.serial_for_url(server.url, timeout=2)
         try:
             port.write(P.encode_frame(9, "PING"))
@@ -171,3 +173,20 @@ def test_cli_prints_the_pty_path(capsys):
     assert main(["virtual-robot", "--pty", "--duration", "0.2", "--drop", "0.1", "--disconnect-at", "3"]) == 0
     out, err = capsys.readouterr()
     assert out.startswith("/dev/") and "executed 0 commands" in err
+
+
+def test_the_robot_drives_the_simulator_it_is_handed():
+    sim = Simulator(load_map("default"), seed=5)
+    robot = VirtualRobot(sim)
+    assert robot.sim is sim and robot.world is sim.world
+    (r,) = ask(robot, 1, "DRIVE", "5")
+    assert sim.step_index == 0 and not np.array_equal(sim.true_pose(), sim.world.start)  # the caller's simulator moved
+    ask(robot, 2, "SCAN")
+    assert sim.step_index == 1
+    # the same seed gives the same replies, whichever object holds it
+    twin = VirtualRobot(Simulator(load_map("default"), seed=5))
+    assert ask(twin, 1, "DRIVE", "5") == [r]
+    with pytest.raises(ValueError, match="VirtualRobot needs the robot it drives"):
+        VirtualRobot("default")
+    with pytest.raises(ValueError, match="drop \\(a probability\\) must be a finite number in \\[0, 1\\], got 1.5"):
+        LinkFaults(drop=1.5)

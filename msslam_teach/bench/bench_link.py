@@ -14,12 +14,13 @@ from msslam_teach.experiments.baselines import DeadReckoning
 from msslam_teach.experiments.runner import run as run_method
 from msslam_teach.io.serial_robot import SerialRobot
 from msslam_teach.io.virtual_robot import LinkFaults, VirtualRobot, VirtualRobotServer
+from msslam_teach.sim.robot import Simulator
 from msslam_teach.sim.route import plan_route
 from msslam_teach.world.builtin import load_map
 
 
 def _session(world, transport, faults, steps, timeout):
-    vr = VirtualRobot(world, seed=0, faults=faults)
+    vr = VirtualRobot(Simulator(world, seed=0), faults=faults)
     with VirtualRobotServer(vr, transport) as server:
         with SerialRobot(server.url, timeout=timeout, retries=12, first_seq=1) as robot:
             controls = plan_route(world.route, world.start).controls()[:steps]

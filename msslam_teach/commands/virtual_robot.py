@@ -38,6 +38,7 @@ def add_arguments(p):
 def run(args) -> int:
     from msslam_teach.errors import UserError, user_input
     from msslam_teach.io.virtual_robot import LinkFaults, VirtualRobot, VirtualRobotServer
+    from msslam_teach.sim.robot import Simulator
     from msslam_teach.world.builtin import load_map
 
     if args.duration is not None and args.duration <= 0:
@@ -50,7 +51,7 @@ def run(args) -> int:
     with user_input("--drop/--corrupt/--delay", None, keys=keys):
         faults = LinkFaults(drop=args.drop, corrupt=args.corrupt, delay=args.delay, delay_fraction=args.delay_fraction,
                             disconnect_at=args.disconnect_at, seed=args.fault_seed)
-        robot = VirtualRobot(world, seed=args.seed, faults=faults, time_scale=args.time_scale)
+        robot = VirtualRobot(Simulator(world, seed=args.seed), faults=faults, time_scale=args.time_scale)
         transport = "socket" if args.socket is not None else "pty"
         server = VirtualRobotServer(robot, transport, port=args.socket or 0)
     url = server.start()

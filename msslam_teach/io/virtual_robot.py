@@ -24,7 +24,7 @@ import threading
 import time
 import tty
 from collections import Counter
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -40,15 +40,9 @@ from msslam_teach.io.protocol import (
     parse_frame,
     readable_seq,
 )
+from msslam_teach import checks
+from msslam_teach.io.source import RobotSource
 from msslam_teach.io.types import Scan
-from msslam_teach.sim.config import SimConfig
-from msslam_teach.sim.robot import Simulator
-from msslam_teach.world.builtin import load_map
-
-
-def _probability(name, value):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not 0.0 <= value <= 1.0:
-        raise ValueError(f"{name} must be a probability in 0..1, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -80,13 +74,11 @@ class LinkFaults:
     seed: int = 0
 
     def __post_init__(self):
-        _probability("drop", self.drop)
-        _probability("corrupt", self.corrupt)
-        _probability("delay_fraction", self.delay_fraction)
-        if isinstance(self.delay, bool) or not isinstance(self.delay, (int, float)) or not 0.0 <= self.delay <= 60.0:
-            raise ValueError(f"delay must be 0..60 seconds, got {self.delay!r}")
-        if self.disconnect_at is not None and (not isinstance(self.disconnect_at, (int, np.integer)) or self.disconnect_at < 0):
-            raise ValueError(f"disconnect_at must be a step >= 0 or None, got {self.disconnect_at!r}")
+        for name in ("drop", "corrupt", "delay_fraction"):
+            checks.fraction(f"{name} (a probability)", getattr(self, name), low_open=False, high_open=False)
+        checks.number("delay (seconds)", self.delay, 0.0, 60.0)
+        if self.disconnect_at is not None:
+            checks.whole("disconnect_at (a step, or None)", self.disconnect_at, low=0)
 
 
 def corrupt_line(line: bytes, rng: np.random.Generator) -> bytes:
@@ -105,15 +97,17 @@ def corrupt_line(line: bytes, rng: np.random.Generator) -> bytes:
 
 
 class VirtualRobot:
-    """The protocol's robot side over a :class:`Simulator`.
+    """The protocol's robot side over a simulated robot.
 
     Parameters
     ----------
-    world : WorldMap or str
-        The map (a name for :func:`load_map`).
-    config : SimConfig, optional
-    seed : int
-        Simulator seed (noise); same seed, same readings.
+    sim : RobotSource
+        The robot it drives, built by the caller: usually
+        ``Simulator(world, config, seed=seed)``
+        (:class:`msslam_teach.sim.robot.Simulator`; same seed, same
+        readings). It needs ``turn``, ``drive``, ``scan``, a ``config``
+        (a ``SimConfig``: its ``noise`` sets the IR beams) and a
+        ``step_index``.
     faults : LinkFaults, optional
     name : str
         Sent in the PING reply.
@@ -146,18 +140,16 @@ class VirtualRobot:
         answered from the cache, errors sent, dead-man stops.
     """
 
-    def __init__(self, world="default", config: SimConfig | None = None, seed=0, faults: LinkFaults | None = None,
+    def __init__(self, sim: RobotSource, faults: LinkFaults | None = None,
                  name="virtual", time_scale=0.0, drive_speed=6.0, turn_speed=1.0, boot_seconds=0.0, turn_gain=1.0, drive_gain=1.0,
                  clock=time.monotonic):
-        if isinstance(world, str):
-            world = load_map(world)
-        if not (isinstance(time_scale, (int, float)) and time_scale >= 0):
-            raise ValueError(f"time_scale must be >= 0, got {time_scale!r}")
-        for label, v in (("drive_speed", drive_speed), ("turn_speed", turn_speed)):
-            if not (isinstance(v, (int, float)) and v > 0):
-                raise ValueError(f"{label} must be > 0, got {v!r}")
-        self.sim = Simulator(world, config, seed=seed)
-        self.world = world
+        if not isinstance(sim, RobotSource):
+            raise ValueError(f"VirtualRobot needs the robot it drives (a RobotSource such as Simulator(world, seed=0)), got {type(sim).__name__}")
+        checks.non_negative("time_scale", time_scale)
+        checks.positive("drive_speed", drive_speed)
+        checks.positive("turn_speed", turn_speed)
+        self.sim = sim
+        self.world = getattr(sim, "world", None)
         self.faults = faults or LinkFaults()
         self._rng = np.random.default_rng(self.faults.seed)
         self.name = name
@@ -179,13 +171,10 @@ class VirtualRobot:
         self._overflow = False
         self._outbox = []  # (due_time, line)
         self.motors_on = False
-        if not (isinstance(boot_seconds, (int, float)) and 0 <= boot_seconds <= 30):
-            raise ValueError(f"boot_seconds must be 0..30, got {boot_seconds!r}")
-        self.boot_seconds = float(boot_seconds)
+        self.boot_seconds = checks.number("boot_seconds", boot_seconds, 0.0, 30.0)
         self._banner_sent = False
-        for label, v in (("turn_gain", turn_gain), ("drive_gain", drive_gain)):
-            if not (isinstance(v, (int, float)) and 0.5 <= v <= 1.5):
-                raise ValueError(f"{label} must be 0.5..1.5, got {v!r}")
+        checks.number("turn_gain", turn_gain, 0.5, 1.5)
+        checks.number("drive_gain", drive_gain, 0.5, 1.5)
         self.turn_gain = float(turn_gain)
         self.drive_gain = float(drive_gain)
 
@@ -293,9 +282,7 @@ class VirtualRobot:
                 self.ir_beams = value
                 noise = self.sim.config.noise
                 spacing = noise.ir_fov / value
-                cfg = self.sim.config
-                self.sim.config = SimConfig(sensors=cfg.sensors, noise=noise.with_(ir_beam_spacing=spacing), failures=cfg.failures,
-                                            kidnap=cfg.kidnap, step_length=cfg.step_length, dt=cfg.dt)
+                self.sim.config = replace(self.sim.config, noise=noise.with_(ir_beam_spacing=spacing))
             lines = [encode_frame(cmd.seq, "OK", "CONFIG", key, str(value))]
         else:  # SCAN
             scan = self.sim.scan()

@@ -175,7 +175,7 @@ def _robot_for(seed, world, start, conditions, link):
     if start is not None:
         w = replace(w, start=np.asarray(start, dtype=float))
     turn_gain, drive_gain = conditions.gains(seed)
-    vr = VirtualRobot(w, conditions.sim_config(), seed=seed, turn_gain=turn_gain, drive_gain=drive_gain)
+    vr = VirtualRobot(Simulator(w, conditions.sim_config(), seed=seed), turn_gain=turn_gain, drive_gain=drive_gain)
     server = VirtualRobotServer(vr, "pty")
     server.start()
     try:
