@@ -1,15 +1,16 @@
 """The downward magnetometer: one scalar, the floor's magnetic anomaly (µT).
 
-Two models. :class:`MagneticModel` knows the field (grid and particle-filter
-localization): a reading ``z`` is the anomaly ``b(x, y)`` plus Gaussian
-noise, so ``w = floor + (1 - floor) exp(-(z - b)^2 / (2 sigma^2))``, the
-same at every heading. :class:`LearnedMagneticMap` does not (FastSLAM):
-every particle keeps its own coarse grid of cells, each with a running mean
-and sum of squared deviations (Welford) of the readings taken there *by
-that particle's pose*. A reading is scored by the cell's predictive normal
-density divided by the density a never-read cell would give it (the prior
-N(0, prior^2) of the whole floor), so a never-read cell has no opinion (NaN)
-and NaN means exactly "as likely as before": fusion treats it as factor 1.
+Two models, one registered sensor (``magnetic``). :class:`MagneticModel`
+knows the field (grid and particle-filter localization): a reading ``z`` is
+the anomaly ``b(x, y)`` plus Gaussian noise, so ``w = floor + (1 - floor)
+exp(-(z - b)^2 / (2 sigma^2))``, the same at every heading.
+:class:`LearnedMagneticMap` does not (FastSLAM): every particle keeps its
+own coarse grid of cells, each with the count, running mean and sum of
+squared deviations (Welford) of the readings taken there *at that particle's
+pose*. A reading is scored by the cell's predictive normal density divided
+by the density a never-read cell would give it (the prior N(0, prior^2) of
+the whole floor), so a never-read cell has no opinion (NaN) and NaN means
+exactly "as likely as before": fusion leaves the weight as it is.
 """
 
 from __future__ import annotations
@@ -17,21 +18,22 @@ from __future__ import annotations
 import numpy as np
 
 from msslam_teach.sensing.base import SensorModel, check_poses, finite_number
-from msslam_teach.world.magnetic_field import field_for
+from msslam_teach.sensing.registry import register_sensor
+from msslam_teach.world.magnetic_field import SIGMA, field_for, magnetic_reading
 
 
 class MagneticModel(SensorModel):
-    """Known field: ``floor + (1 - floor) N``-shaped kernel of ``z - b(x, y)`` (µT)."""
+    """Known field: ``floor + (1 - floor) exp(-(z - b(x, y))^2 / (2 sigma^2))``, sigma in µT."""
 
     sensor, needs_heading = "magnetic", False
 
-    def __init__(self, world, sigma: float = 1.0, floor: float = 1e-3):
+    def __init__(self, world, sigma: float = SIGMA, floor: float = 1e-3):
         self.world, self.field = world, field_for(world)
         self.sigma, self.floor = finite_number(sigma, "magnetic sigma"), finite_number(floor, "magnetic floor")
 
     @classmethod
-    def from_world(cls, world, noise=None, **overrides):
-        return cls(world, **{"sigma": getattr(noise, "magnetic_sigma", 1.0), **overrides})
+    def from_world(cls, world, noise=None, **options):
+        return cls(world, **{"sigma": getattr(noise, "magnetic_sigma", SIGMA), **options})
 
     def weight(self, reading, poses):
         self._check_reading(reading)
@@ -39,30 +41,33 @@ class MagneticModel(SensorModel):
         return self.floor + (1 - self.floor) * np.exp(-0.5 * ((z - self.field.value(p[:, 0], p[:, 1])) / self.sigma) ** 2)
 
 
-class LearnedMagneticMap:
-    """Per-particle field maps learned during SLAM: cells of ``cell`` in, running mean and variance."""
+class LearnedMagneticMap(SensorModel):
+    """FastSLAM's field maps, one per particle: cells of ``cell`` in, each a running mean and variance."""
 
-    name, has_map = "magnetic", False
+    sensor, needs_heading = "magnetic", False
 
-    def __init__(self, world, particles: int, sigma: float = 1.0, cell: float = 5.0, prior: float = 6.0):
-        self.sigma, self.cell, self.prior, self.nx = float(sigma), float(cell), float(prior), int(np.ceil(world.width / cell))
-        shape = (int(particles), self.nx * int(np.ceil(world.height / cell)))
-        self.n, self.mean, self.m2 = np.zeros(shape), np.zeros(shape), np.zeros(shape)
+    def __init__(self, world, particles: int, sigma: float = SIGMA, cell: float = 5.0, prior: float = 6.0):
+        self.world, self.sigma, self.cell, self.prior = world, float(sigma), float(cell), float(prior)
+        self.nx, self.ny = int(np.ceil(world.width / cell)), int(np.ceil(world.height / cell))
+        self.n, self.mean, self.m2 = (np.zeros((int(particles), self.nx * self.ny)) for _ in range(3))
 
     def cells(self, poses):
-        ix, iy = (np.floor(check_poses(poses)[:, :2] / self.cell).astype(int)).T
-        return np.clip(iy, 0, self.n.shape[1] // self.nx - 1) * self.nx + np.clip(ix, 0, self.nx - 1)
+        p = check_poses(poses)
+        if len(p) != len(self.n):
+            raise ValueError(f"a learned magnetic map weighs its {len(self.n)} particles' poses, got {len(p)} poses")
+        ix, iy = np.floor(p[:, :2] / self.cell).astype(int).T
+        return np.arange(len(p)), np.clip(iy, 0, self.ny - 1) * self.nx + np.clip(ix, 0, self.nx - 1)
 
     def log_weight(self, reading, poses):
-        z, rows, c = finite_number(reading.data, "magnetic reading"), np.arange(len(poses)), self.cells(poses)
+        self._check_reading(reading)
+        z, (rows, c) = finite_number(reading.data, "magnetic reading"), self.cells(poses)
         n, mu = self.n[rows, c], self.mean[rows, c]
         var = (self.m2[rows, c] + self.sigma**2) / (n + 1) * (1 + 1 / np.maximum(n, 1))  # one prior reading at sigma
         # log of N(z; mu, var) / N(z; 0, prior^2): a never-read cell (NaN) scores as the prior would
-        lr = -0.5 * ((z - mu) ** 2 / var - z**2 / self.prior**2 + np.log(var / self.prior**2))
-        return np.where(n > 0, lr, np.nan)
+        return np.where(n > 0, -0.5 * ((z - mu) ** 2 / var - z**2 / self.prior**2 + np.log(var / self.prior**2)), np.nan)
 
     def update(self, reading, poses):
-        z, rows, c = float(reading.data), np.arange(len(poses)), self.cells(poses)
+        z, (rows, c) = finite_number(reading.data, "magnetic reading"), self.cells(poses)
         self.n[rows, c] += 1
         delta = z - self.mean[rows, c]
         self.mean[rows, c] += delta / self.n[rows, c]
@@ -73,4 +78,12 @@ class LearnedMagneticMap:
 
     def field(self, particle: int = 0) -> np.ndarray:
         """One particle's learned map, ``(ny, nx)`` µT, NaN where it never read."""
-        return np.where(self.n[particle] > 0, self.mean[particle], np.nan).reshape(-1, self.nx)
+        return np.where(self.n[particle] > 0, self.mean[particle], np.nan).reshape(self.ny, self.nx)
+
+
+def _slam(world, particles, options):
+    return LearnedMagneticMap(world, particles, **{"sigma": getattr(options.get("noise"), "magnetic_sigma", SIGMA), **dict(options.get("magnetic") or {})})
+
+
+register_sensor("magnetic", model=MagneticModel, slam=_slam,
+                simulate=lambda pose, world, noise, rng: magnetic_reading(pose, world, getattr(noise, "magnetic_sigma", SIGMA), rng))

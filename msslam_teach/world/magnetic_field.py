@@ -32,6 +32,11 @@ from functools import lru_cache
 
 import numpy as np
 
+SIGMA = 1.0
+"""The magnetometer's noise, µT (a low-cost MEMS part after calibration; the
+simulator and the models read ``noise.magnetic_sigma`` where a noise
+setting has one)."""
+
 SOURCES = 14
 """Shallow dipoles per room (plus a quarter as many deep, broad ones): enough
 for several distinct bumps, few enough that much of the floor reads alike
