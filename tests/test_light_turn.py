@@ -3,7 +3,8 @@
 import numpy as np
 import pytest
 
-from msslam_teach.localization.light_turn import TurnTracker, TurnTrackerConfig, cross_covariance, track_turn, turn_from_scans
+from msslam_teach.experiments.light_turn import track_turn
+from msslam_teach.localization.light_turn import TurnTracker, TurnTrackerConfig, cross_covariance, turn_from_scans
 from msslam_teach.sim.light_scan import LightScanConfig, LightSource, default_sources, light_scan
 from msslam_teach.world.builtin import builtin_map
 

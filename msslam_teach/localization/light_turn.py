@@ -14,6 +14,10 @@ Two ideas from the appendix:
    resample, and read the estimate off the particle density. Stop when the
    estimate reaches the wanted turn.
 
+The tracker only filters readings it is given; the simulated turn that
+feeds it (Alg. 10 run on the simulated light sensor) is
+:func:`msslam_teach.experiments.light_turn.track_turn`.
+
 Book appendix *Turning with a light sensor*.
 """
 
@@ -25,7 +29,6 @@ import numpy as np
 
 from msslam_teach.localization.estimates import circular_mean
 from msslam_teach.localization.particles import check_count, get_resampler, normalized_weights
-from msslam_teach.sim.light_scan import LightScanConfig, light_reading, light_scan
 from msslam_teach.world.geometry import wrap_angle
 
 
@@ -192,59 +195,4 @@ class TurnTracker:
         return self._density_centre(w)
 
 
-def track_turn(target: float, pose, sources, rate: float = float(np.deg2rad(3.0)), slip_sigma: float = 0.15, scan_config: LightScanConfig | None = None,
-               config: TurnTrackerConfig | None = None, rng: np.random.Generator | None = None, max_steps: int = 1000, walls=None) -> dict:
-    """Simulate Alg. 10: scan, then turn at a commanded rate until the tracker says ``target``.
-
-    The true turn per interval is the commanded ``rate`` times
-    ``1 + N(0, slip_sigma²)`` (wheel slip makes the rate inconsistent, App.
-    A.3), so integrating the commands alone drifts.
-
-    Parameters
-    ----------
-    target : float
-        Wanted turn, rad (> 0, counter-clockwise).
-    pose : (3,) array
-        Where the robot turns in place.
-    sources : sequence of LightSource
-    rate : float
-        Commanded turn per interval, rad.
-    slip_sigma : float
-        Relative slip of each interval.
-    scan_config : LightScanConfig, optional
-    config : TurnTrackerConfig, optional
-    rng : numpy.random.Generator
-    max_steps : int
-
-    Returns
-    -------
-    dict
-        ``true_turn`` and ``estimate`` (rad) when the tracker stopped,
-        ``commanded`` (the turn the commands alone add up to), ``steps``,
-        and the per-step ``history`` of ``(true, estimate)``.
-    """
-    if rng is None:
-        raise ValueError("track_turn needs rng (a numpy.random.Generator)")
-    target = float(target)
-    if not np.isfinite(target) or target <= 0:
-        raise ValueError(f"target turn must be a finite angle > 0 rad, got {target!r}")
-    if not np.isfinite(rate) or rate <= 0:
-        raise ValueError(f"turn rate must be > 0 rad per interval, got {rate!r}")
-    if not np.isfinite(slip_sigma) or slip_sigma < 0:
-        raise ValueError(f"slip_sigma must be >= 0, got {slip_sigma!r}")
-    scan_config = scan_config or LightScanConfig()
-    pose = np.asarray(pose, dtype=float)
-    light_map = light_scan(pose, sources, scan_config, rng, walls)
-    tracker = TurnTracker(light_map, config, rng)
-    true, est, history = 0.0, 0.0, []
-    steps = 0
-    while est < target and steps < max_steps:
-        true += rate * (1.0 + slip_sigma * rng.standard_normal())
-        here = pose + np.array([0.0, 0.0, true])
-        est = tracker.step(rate, light_reading(here, sources, scan_config, rng, walls))
-        steps += 1
-        history.append((true, est))
-    return {"true_turn": true, "estimate": est, "commanded": steps * rate, "steps": steps, "history": np.asarray(history)}
-
-
-__all__ = ["cross_covariance", "turn_from_scans", "TurnTrackerConfig", "TurnTracker", "track_turn"]
+__all__ = ["cross_covariance", "turn_from_scans", "TurnTrackerConfig", "TurnTracker"]

@@ -33,7 +33,8 @@ import numpy as np
 from msslam_teach.experiments.metrics import converged_index, heading_errors, position_errors
 from msslam_teach.experiments.simulate import simulate_run
 from msslam_teach.io.types import SENSORS, Control
-from msslam_teach.localization.light_turn import cross_covariance, track_turn, turn_from_scans
+from msslam_teach.experiments.light_turn import track_turn
+from msslam_teach.localization.light_turn import cross_covariance, turn_from_scans
 from msslam_teach.localization.motion import MotionNoise, prediction_spread
 from msslam_teach.localization.particles import RESAMPLERS
 from msslam_teach.localization.pf import WEIGHT_SENSORS, make_pf
