@@ -517,7 +517,7 @@ def range_bearing(poses, landmarks):
                                   [ Δy / q, -Δx / q, -1]]
 
     The expected reading comes from the library's landmark model
-    (:func:`msslam_teach.slam.landmarks.predict_observation`, the one
+    (:func:`msslam_teach.localization.range_bearing.predict_observation`, the one
     FastSLAM's landmark EKFs use); its Jacobian is against the landmark,
     which is minus this one's position columns.
 
@@ -532,7 +532,7 @@ def range_bearing(poses, landmarks):
         ``[range, bearing]``, the bearing relative to the heading, wrapped.
     H : (..., L, 2, 3) array
     """
-    from msslam_teach.slam.landmarks import predict_observation
+    from msslam_teach.localization.range_bearing import predict_observation
 
     poses = np.asarray(poses, dtype=float)
     landmarks = np.asarray(landmarks, dtype=float)

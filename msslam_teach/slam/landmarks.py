@@ -41,6 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from msslam_teach.localization.range_bearing import predict_observation
 from msslam_teach.world.geometry import wrap_angle
 
 ASSOCIATIONS = ("thresholds", "mahalanobis", "known")
@@ -101,35 +102,7 @@ def transpose2(a: np.ndarray) -> np.ndarray:
     return np.swapaxes(a, -1, -2)
 
 
-# -- measurement model ---------------------------------------------------------
-def predict_observation(poses: np.ndarray, means: np.ndarray):
-    """Expected range-bearing of landmarks and the Jacobian w.r.t. the landmark.
-
-    Parameters
-    ----------
-    poses : (..., 3) array
-        ``[x, y, theta]``, broadcast against ``means``.
-    means : (..., 2) array
-        Landmark positions.
-
-    Returns
-    -------
-    z_hat : (..., 2) array
-        ``[range, bearing]``, bearing relative to the heading, wrapped.
-    H : (..., 2, 2) array
-        ``d z / d landmark`` = ``[[dx/r, dy/r], [-dy/q, dx/q]]``.
-    """
-    dx = means[..., 0] - poses[..., 0]
-    dy = means[..., 1] - poses[..., 1]
-    q = np.maximum(dx * dx + dy * dy, 1e-12)
-    r = np.sqrt(q)
-    z_hat = np.stack([r, wrap_angle(np.arctan2(dy, dx) - poses[..., 2])], axis=-1)
-    H = np.empty(z_hat.shape[:-1] + (2, 2))
-    H[..., 0, 0] = dx / r
-    H[..., 0, 1] = dy / r
-    H[..., 1, 0] = -dy / q
-    H[..., 1, 1] = dx / q
-    return z_hat, H
+# -- measurement model: predict_observation, shared with EKF localization ----------
 
 
 def observation_to_world(poses: np.ndarray, z: np.ndarray) -> np.ndarray:
