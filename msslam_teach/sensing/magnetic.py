@@ -46,8 +46,9 @@ class LearnedMagneticMap(SensorModel):
 
     sensor, needs_heading = "magnetic", False
 
-    def __init__(self, world, particles: int, sigma: float = SIGMA, cell: float = 5.0, prior: float = 6.0):
-        self.world, self.sigma, self.cell, self.prior = world, float(sigma), float(cell), float(prior)
+    def __init__(self, world, particles: int, sigma: float = SIGMA, cell: float = 5.0, prior: float = 6.0, spread: float = 3.0):
+        # s0: a new reading's variance before the cell has any, the noise plus the field's spread within a cell
+        self.world, self.cell, self.prior, self.s0 = world, float(cell), float(prior), float(sigma) ** 2 + float(spread) ** 2
         self.nx, self.ny = int(np.ceil(world.width / cell)), int(np.ceil(world.height / cell))
         self.n, self.mean, self.m2 = (np.zeros((int(particles), self.nx * self.ny)) for _ in range(3))
 
@@ -62,7 +63,7 @@ class LearnedMagneticMap(SensorModel):
         self._check_reading(reading)
         z, (rows, c) = finite_number(reading.data, "magnetic reading"), self.cells(poses)
         n, mu = self.n[rows, c], self.mean[rows, c]
-        var = (self.m2[rows, c] + self.sigma**2) / (n + 1) * (1 + 1 / np.maximum(n, 1))  # one prior reading at sigma
+        var = (self.m2[rows, c] + self.s0) / (n + 1) * (1 + 1 / np.maximum(n, 1))  # as if one more reading had spread s0
         # log of N(z; mu, var) / N(z; 0, prior^2): a never-read cell (NaN) scores as the prior would
         return np.where(n > 0, -0.5 * ((z - mu) ** 2 / var - z**2 / self.prior**2 + np.log(var / self.prior**2)), np.nan)
 
