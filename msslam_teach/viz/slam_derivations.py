@@ -195,11 +195,11 @@ def loop_closure_runs(seed: int = 0, laps: int = 2, early: int = 16, radius: flo
     from msslam_teach.slam.training import repeat_route
     from msslam_teach.viz.slam_book import load_map, run_slam
 
+    if isinstance(laps, bool) or not isinstance(laps, (int, np.integer)) or laps < 2:
+        raise ValueError(f"laps must be a whole number >= 2 (a loop closes on a later lap), got {laps!r}")
     base = load_map(options.pop("map", "default"))
     world = repeat_route(base, int(laps))
     run = run_slam(("ir",), seed=seed, map=world, **options)
-    if int(laps) < 2 or run.truth.shape[0] % int(laps):
-        raise ValueError(f"laps must be >= 2 and divide the run's {run.truth.shape[0]} steps, got {laps!r}")
     lap_steps = run.truth.shape[0] // int(laps)
     closure = find_loop_closure(run, lap_steps, early=early)
     if closure is None:
