@@ -1,9 +1,10 @@
-"""Fusion rules (thesis Algs. 5, 6), dynamic weights and the arg-max estimates."""
+"""The one fusion module of every filter (thesis Algs. 5, 6, §6.1.2), dynamic weights and the arg-max estimates."""
 
 import numpy as np
 import pytest
 
 from msslam_teach.localization.fusion import (
+    RULES,
     argmax_estimate,
     dynamic_weights,
     fuse,
@@ -22,13 +23,39 @@ B = np.array([[0.2, 0.3], [0.7, 0.4]])
 
 def test_sum_weighted_product_mean_median():
     np.testing.assert_allclose(fuse({"a": A, "b": B}, "sum"), A + B)
+    np.testing.assert_allclose(fuse({"a": A, "b": B}, "sum", {"a": 2.0}), A + B)  # the sum does not use the table
     np.testing.assert_allclose(fuse({"a": A, "b": B}, "weighted", {"a": 2.0, "b": 0.5}), 2 * A + 0.5 * B)
     prod = A * B
     np.testing.assert_allclose(fuse({"a": A, "b": B}, "product"), prod / prod.max())
     np.testing.assert_allclose(fuse({"a": A, "b": B}, "product", {"a": 2.0}), (A**2 * B) / (A**2 * B).max())
     np.testing.assert_allclose(fuse({"a": A, "b": B}, "mean"), (A + B) / 2)
+    np.testing.assert_allclose(fuse({"a": A, "b": B}, "mean", {"a": 3.0}), (A + B) / 2)  # unweighted
     C = np.array([[1.0, 0.0], [0.0, 0.0]])
     np.testing.assert_allclose(fuse({"a": A, "b": B, "c": C}, "median"), np.median(np.stack([A, B, C]), axis=0))
+
+
+def test_rules_by_hand_on_particles_with_abstentions():
+    """Three particles: IR abstains on the first, every sensor on the last (the old FastSLAM table test)."""
+    w = {"ir": np.array([0.2, 0.8, np.nan]), "joist": np.array([1.0, 0.5, np.nan]), "light": np.array([np.nan, 0.4, np.nan])}
+    np.testing.assert_allclose(fuse(w, "sum")[:2], [1.2, 1.7])
+    np.testing.assert_allclose(fuse(w, "mean")[:2], [0.6, 1.7 / 3])
+    np.testing.assert_allclose(fuse(w, "median")[:2], [0.6, 0.5])
+    np.testing.assert_allclose(fuse_log(w, "product")[:2], np.log([0.2, 0.16]))
+    for rule in RULES:  # every sensor abstained on particle 3: no opinion, not zero
+        assert np.isnan(fuse(w, rule)[2]) and np.isnan(fuse_log(w, rule)[2])
+    # the central weight table scales a sensor (weighted) or tempers it (product)
+    np.testing.assert_allclose(fuse(w, "weighted", {"ir": 2.0})[:2], [1.4, 2.5])
+    np.testing.assert_allclose(fuse_log(w, "product", {"ir": 2.0})[:2], np.log([0.04, 0.128]))
+    # a weight of 0 switches the sensor off: it abstains (particle 1 keeps only IR)
+    np.testing.assert_allclose(fuse(w, "weighted", {"joist": 0.0})[:2], [0.2, 1.2])
+    assert np.isnan(fuse({"ir": np.array([np.nan, 0.5]), "joist": np.array([0.3, 0.5])}, "weighted", {"joist": 0.0})[0])
+    # normalising by each sensor's best particle (thesis: "resolved by normalizing")
+    np.testing.assert_allclose(fuse(w, "sum", normalize="max")[:2], [0.25 + 1.0, 1.0 + 0.5 + 1.0])
+    # log-likelihoods in (FastSLAM's sensors) give the same as likelihoods in
+    logs = {k: np.log(v) for k, v in w.items()}
+    for rule in RULES:
+        for norm in ("none", "max"):
+            np.testing.assert_allclose(fuse_log(logs, rule, {"ir": 2.0}, norm, log_input=True), fuse_log(w, rule, {"ir": 2.0}, norm), rtol=1e-12)
 
 
 def test_sum_and_product_disagree_when_one_sensor_is_wrong():
@@ -49,6 +76,9 @@ def test_product_in_log_space_does_not_underflow():
     m = fuse({f"s{i}": tiny for i in range(5)}, "product")  # 1e-1000 in plain floats
     assert m[1, 1] == 1.0 and np.all(np.isfinite(m)) and m[0, 0] == pytest.approx(1e-100)
     assert fuse_log({"a": tiny})[1, 1] == pytest.approx(np.log(1e-180))
+    lw = {"ir": np.array([-2000.0, -2001.0]), "light": np.array([-3000.0, -2990.0])}
+    out = fuse_log(lw, "product", log_input=True)
+    assert np.all(np.isfinite(out)) and out[1] - out[0] == pytest.approx(9.0)
 
 
 def test_nan_abstains():
@@ -59,7 +89,9 @@ def test_nan_abstains():
     part[0, 0] = np.nan
     out = fuse({"a": A, "b": part}, "sum")
     assert out[0, 0] == pytest.approx(0.1) and out[1, 1] == pytest.approx(0.4)
-    np.testing.assert_array_equal(fuse({"b": nan}, "product"), np.ones((2, 2)))
+    assert fuse({"a": A, "b": part}, "mean")[0, 0] == pytest.approx(0.1)  # the mean over the one sensor that spoke
+    for rule in RULES:
+        assert np.isnan(fuse({"b": nan}, rule)).all()
 
 
 def test_bad_fusion_inputs_raise_naming_them():
@@ -67,12 +99,18 @@ def test_bad_fusion_inputs_raise_naming_them():
         fuse({"a": A, "b": B}, "weighted", {"a": -0.5})
     with pytest.raises(ValueError, match="fusion rule 'max'"):
         fuse({"a": A}, "max")
+    with pytest.raises(ValueError, match="fusion normalize 'mean'"):
+        fuse({"a": A}, "sum", normalize="mean")
     with pytest.raises(ValueError, match="map of sensor 'b' has shape"):
         fuse({"a": A, "b": np.ones(3)}, "sum")
     with pytest.raises(ValueError, match="map of sensor 'a' has zero cells"):
         fuse({"a": np.zeros((0, 3))}, "sum")
     with pytest.raises(ValueError, match="map of sensor 'a' has negative likelihoods"):
         fuse({"a": -A}, "sum")
+    with pytest.raises(ValueError, match="map of sensor 'ir' has infinite log-likelihoods"):
+        fuse_log({"ir": np.array([np.inf, 0.0])}, "sum", log_input=True)
+    with pytest.raises(ValueError, match="at least one sensor"):
+        fuse_log({})
 
 
 def test_sharpness_and_dynamic_weights():

@@ -10,7 +10,7 @@ from msslam_teach.experiments.simulate import simulate_run
 from msslam_teach.io.types import Control, RangeScan, Reading, Scan
 from msslam_teach.localization.particles import ResamplingPolicy
 from msslam_teach.sim import SimConfig, Simulator
-from msslam_teach.slam import FastSLAM, FastSLAMConfig, fuse_log_weights, fuse_weights, make_fastslam
+from msslam_teach.slam import FastSLAM, FastSLAMConfig, make_fastslam
 from msslam_teach.world import builtin_map, map_from_dict
 
 WORLD = builtin_map("default")
@@ -26,41 +26,7 @@ def first_steps(n=12, seed=0, sensors=("ir", "joist", "light", "gyro", "encoder"
     return out
 
 
-# -- fusion -----------------------------------------------------------------------
-def test_fusion_rules_by_hand_with_abstentions():
-    w = {"ir": np.array([0.2, 0.8, np.nan]), "joist": np.array([1.0, 0.5, np.nan]), "light": np.array([np.nan, 0.4, np.nan])}
-    # normalize="none": the raw rules
-    np.testing.assert_allclose(fuse_weights(w, "sum", normalize="none")[:2], [1.2, 1.7])
-    np.testing.assert_allclose(fuse_weights(w, "mean", normalize="none")[:2], [0.6, 1.7 / 3])
-    np.testing.assert_allclose(fuse_weights(w, "median", normalize="none")[:2], [0.6, 0.5])
-    np.testing.assert_allclose(fuse_weights(w, "product", normalize="none")[:2], [0.2, 0.16])
-    # every sensor abstained on particle 3: no opinion, not zero
-    for rule in ("sum", "mean", "median", "product"):
-        assert np.isnan(fuse_weights(w, rule)[2])
-    # the central weight table scales a sensor (sum) or tempers it (product)
-    np.testing.assert_allclose(fuse_weights(w, "sum", {"ir": 2.0}, normalize="none")[:2], [1.4, 2.5])
-    np.testing.assert_allclose(fuse_weights(w, "product", {"ir": 2.0}, normalize="none")[:2], [0.04, 0.128])
-    # a weight of 0 in the table switches the sensor off
-    np.testing.assert_allclose(fuse_weights(w, "sum", {"joist": 0.0}, normalize="none")[:2], [0.2, 1.2])
-    # normalising by each sensor's best particle (thesis: "resolved by normalizing")
-    np.testing.assert_allclose(fuse_weights(w, "sum")[:2], [0.25 + 1.0, 1.0 + 0.5 + 1.0])
-
-
-def test_fusion_rejects_bad_tables():
-    with pytest.raises(ValueError, match="fusion rule"):
-        fuse_log_weights({"ir": np.zeros(2)}, "max")
-    with pytest.raises(ValueError, match="sensor weight for 'ir'"):
-        fuse_log_weights({"ir": np.zeros(2)}, "sum", {"ir": -1.0})
-    with pytest.raises(ValueError, match="negative weight"):
-        fuse_weights({"ir": np.array([-0.1, 1.0])})
-    with pytest.raises(ValueError, match="at least one sensor"):
-        fuse_log_weights({})
-
-
-def test_product_in_log_space_never_underflows():
-    lw = {"ir": np.array([-2000.0, -2001.0]), "light": np.array([-3000.0, -2990.0])}
-    out = fuse_log_weights(lw, "product")
-    assert np.all(np.isfinite(out)) and out[1] > out[0]
+# -- fusion: the one module of every filter is tested in tests/test_fusion.py -----
 
 
 # -- architecture -----------------------------------------------------------------
@@ -198,7 +164,8 @@ def test_slam_panels_draw_and_the_widget_drives_them():
     import matplotlib.pyplot as plt
 
     from msslam_teach.slam.ekf_slam import two_hypothesis_case
-    from msslam_teach.slam.experiments import FIGURES, run_experiment
+    from msslam_teach.experiments import run_experiment
+    from msslam_teach.slam.experiments import FIGURES
     from msslam_teach.viz.slam_panels import covariance_ellipse, plot_kidnap, plot_table, plot_two_hypotheses, slam_panel, slam_widget
 
     e = covariance_ellipse([1.0, 2.0], np.diag([4.0, 1.0]), nsigma=1.0)
@@ -222,7 +189,8 @@ def test_slam_panels_draw_and_the_widget_drives_them():
 
 
 def test_recorder_sees_particles_and_landmarks_without_changing_the_run():
-    from msslam_teach.slam.experiments import FIGURES, run_experiment
+    from msslam_teach.experiments import run_experiment
+    from msslam_teach.slam.experiments import FIGURES
     from msslam_teach.viz import MapView, Recorder
 
     rec = Recorder("movie", every=16)

@@ -18,7 +18,8 @@ import numpy as np
 import pytest
 
 from msslam_teach.experiments.metrics import position_errors, trajectory_metrics
-from msslam_teach.slam.experiments import KIDNAP, TABLES, THESIS, run_experiment
+from msslam_teach.experiments import run_experiment
+from msslam_teach.slam.experiments import KIDNAP, TABLES, THESIS
 from msslam_teach.viz import slam_book as sb
 from msslam_teach.world import builtin_map
 
@@ -101,7 +102,7 @@ def test_run_slam_rejects_bad_input():
 
 def test_plot_architecture_names_real_library_code():
     import msslam_teach.slam.fastslam as fastslam_module
-    from msslam_teach.slam import fusion
+    from msslam_teach.localization import fusion
     from msslam_teach.slam.sensors import SlamSensor
 
     fig = sb.plot_architecture()
@@ -110,7 +111,7 @@ def test_plot_architecture_names_real_library_code():
         assert what in texts and code in texts
     # every method the flow names exists in the library
     assert callable(fastslam_module.FastSLAM.predict) and callable(fastslam_module.FastSLAM.resample)
-    assert callable(SlamSensor.log_weight) and callable(SlamSensor.update) and callable(fusion.fuse_log_weights)
+    assert callable(SlamSensor.log_weight) and callable(SlamSensor.update) and callable(fusion.fuse_log)
     assert [w for w, _, _ in sb.FLOW].count("sensor") == 2
 
 
@@ -228,13 +229,13 @@ def test_plot_landmark_counts(ir_run):
 
 # -- fusion ----------------------------------------------------------------------------------
 def test_plot_fusion_shares_are_the_library_fusion():
-    from msslam_teach.slam.fusion import fuse_weights
+    from msslam_teach.localization.fusion import fuse as fuse_weights
 
     w = sb.example_weights()
     assert np.isnan(w["ir"][:2]).all() and np.isnan(w["light"][-1])
     for rule in ("sum", "product", "mean", "median"):
         ax, share = sb.plot_fusion(w, rule, {"light": 2.0})
-        ref = fuse_weights(w, rule, {"light": 2.0})
+        ref = fuse_weights(w, rule, {"light": 2.0}, "max")
         assert np.allclose(share, ref / np.nansum(ref))
         assert share.sum() == pytest.approx(1.0)
         plt.close(ax.figure)

@@ -115,11 +115,11 @@ def test_with_one_sensor_the_fusion_rule_gives_the_same_run():
 
 
 def test_fusion_frame_every_control_changes_the_figure():
-    from msslam_teach.slam.fusion import fuse_weights
+    from msslam_teach.localization.fusion import fuse as fuse_weights
 
-    ref = _check_frame(sb.fusion_frame("sum", "max", 1.0))
-    for kw in ({"fusion": "product"}, {"fusion": "mean"}, {"fusion": "median"}, {"normalize": "none"}, {"light_weight": 0.0}, {"light_weight": 3.0}):
-        other = _check_frame(sb.fusion_frame(**{"fusion": "sum", "normalize": "max", "light_weight": 1.0, **kw}))
+    ref = _check_frame(sb.fusion_frame("weighted", "max", 1.0))  # the sensor table acts in the weighted sum and the product
+    for kw in ({"fusion": "sum"}, {"fusion": "product"}, {"fusion": "mean"}, {"fusion": "median"}, {"normalize": "none"}, {"light_weight": 0.0}, {"light_weight": 3.0}):
+        other = _check_frame(sb.fusion_frame(**{"fusion": "weighted", "normalize": "max", "light_weight": 1.0, **kw}))
         assert other.png != ref.png, kw
         assert (other.width, other.height) == (ref.width, ref.height)
     # the alt text quotes the library's fused shares
@@ -318,7 +318,7 @@ def test_flow_is_the_filters_step():
     assert [r[2] for r in before[-2:]] == [f"extract_estimate({DEFAULT_ESTIMATE!r})", "FastSLAM.resample"]
     # the core and sensor rows follow FastSLAM.step's calls in order
     src = inspect.getsource(FastSLAM.step)
-    calls = {"FastSLAM.predict": "self.predict(", "SlamSensor.log_weight": "self.weigh(", "fuse_log_weights": "fuse_log_weights(",
+    calls = {"FastSLAM.predict": "self.predict(", "SlamSensor.log_weight": "self.weigh(", "fuse_log": "fuse_log(",
              "SlamSensor.update": "algo.update(", "filter_weights": "filter_weights(", "FastSLAM.resample": "self.resample()",
              "extract_estimate": "extract_estimate("}
     positions = []

@@ -30,12 +30,25 @@ SEED_MAX = 2**63 - 1
 
 
 def cli_sensors() -> tuple:
-    """What ``--sensors`` may list: the sensors whose readings a method weighs
-    (:data:`msslam_teach.io.types.SCAN_SENSORS`). Gyro and encoder are not
-    listed: they feed the prediction on every run."""
-    from msslam_teach.io.types import SCAN_SENSORS
+    """What ``--sensors`` may list: every scan sensor the simulator can produce, from the sensor
+    registry (:mod:`msslam_teach.sensing.registry`): the built-in ``ir, joist, light, compass``
+    and any sensor a plugin registers (entry points ``msslam_teach.sensors``, or the modules
+    named in ``$MSSLAM_SENSOR_PLUGINS``). Gyro and encoder are not listed: they feed the
+    prediction on every run. A plugin that cannot be loaded is a :class:`UserError`."""
+    import msslam_teach.sim.sensors  # noqa: F401 - registers the built-in sensors' simulators
+    from msslam_teach.sensing.registry import sensor_names
 
-    return tuple(SCAN_SENSORS)
+    return sensor_names("scan", "simulate")
+
+
+def _listed_sensors() -> str:
+    """The sensors for a ``--help`` text; a plugin that fails to load is reported when ``--sensors`` is read."""
+    try:
+        return ", ".join(cli_sensors())
+    except UserError:
+        from msslam_teach.io.types import SCAN_SENSORS
+
+        return ", ".join(SCAN_SENSORS) + " (a sensor plugin failed to load)"
 
 
 DEFAULT_SENSORS = "ir,joist,light"
@@ -92,18 +105,19 @@ def step_value(text, option) -> int:
 def sensors_value(text, option="--sensors") -> tuple:
     """``ir,joist,light`` → ``("ir", "joist", "light")``; ``none`` → ``()``; ``all`` → every sensor of :func:`cli_sensors`."""
     spec = str(text).strip()
-    expected = f"expected a comma list of {', '.join(cli_sensors())}, or none / all"
+    known = cli_sensors()  # loads the sensor plugins (a UserError naming one that fails)
+    expected = f"expected a comma list of {', '.join(known)}, or none / all"
     if spec == "none":
         return ()
     if spec == "all":
-        return tuple(cli_sensors())
+        return tuple(known)
     if not spec:
         raise UserError(f"{expected} (write none for no sensors)", option, "''")
     names = [s.strip() for s in spec.split(",")]
     for s in names:
         if s in ("gyro", "encoder"):
             raise UserError(f"{s} feeds the prediction on every run and is not listed; {expected}", option, spec)
-        if s not in cli_sensors():
+        if s not in known:
             raise UserError(f"unknown sensor {s!r}; {expected}", option, spec)
     if len(set(names)) != len(names):
         raise UserError(f"a sensor is listed twice; {expected}", option, spec)
@@ -181,9 +195,12 @@ def add_map(parser):
 
 
 def add_sensors(parser, default: str | None = DEFAULT_SENSORS, note: str = ""):
+    from msslam_teach.sensing.registry import ENTRY_POINT_GROUP, PLUGIN_ENV
+
     shown = default if default is not None else DEFAULT_SENSORS
     parser.add_argument("--sensors", default=default, type=_as_type(sensors_value, "--sensors"),
-                        help=f"comma list of {', '.join(cli_sensors())}; or none / all (default {shown}){note}; gyro and encoder always feed the prediction")
+                        help=f"comma list of {_listed_sensors()}; or none / all (default {shown}){note}; gyro and encoder always feed the prediction; "
+                             f"sensors from outside come from the modules in ${PLUGIN_ENV} or the entry points {ENTRY_POINT_GROUP}")
 
 
 def add_seed(parser, default: int | None = 0, help="random seed (same seed, same run; default 0)"):

@@ -1,26 +1,62 @@
-"""Fusing sensor probability maps (thesis §5.2.1, Algs. 5 and 6).
+"""Fusing what several sensors say, one module for every filter (thesis §5.2.1, §6.1.2).
 
-The thesis' *complete additive computation* (Alg. 5) sums the probability
-maps of every sensor; Alg. 6 multiplies each map by a confidence weight
-first. Proper Bayes would instead *multiply* the likelihoods of independent
-readings; :func:`fuse` offers both (and the mean and median), so the book can
-show where they agree — every sensor peaks at the robot — and where they do
-not: a sum keeps the places where only *some* sensors agree, a product keeps
-only the places where *all* do, and one overconfident wrong sensor vetoes the
-truth in a product but only adds a bump to a sum.
+The grid filter fuses probability maps (one value per cell, Algs. 5 and 6),
+the particle filter and FastSLAM fuse one likelihood per particle; all
+three call :func:`fuse` or :func:`fuse_log` here, so a rule means the same
+thing in every filter. Each sensor ``s`` gives a likelihood ``l_s`` per cell
+or particle (NaN where it has no opinion), and the per-sensor weight table
+gives ``c_s`` (a missing sensor weighs 1):
 
-Conventions: maps are arrays of one shape (a grid's ``shape``); a map that is
-entirely NaN is a sensor with no opinion and is skipped, and a NaN cell
-abstains in that cell. Weights come from a per-sensor table
-(:data:`STATIC_WEIGHTS`, Alg. 6's static weights) or are computed per step
-from how informative each map is (:func:`dynamic_weights`).
+============  ==========================================================
+``product``   proper Bayes for independent readings, ``prod_s l_s^c_s``,
+              computed in log space as ``sum_s c_s log l_s`` (a weight is
+              an exponent that tempers a sensor).
+``sum``       the thesis' *complete additive computation* (Alg. 5),
+              ``sum_s l_s``; the table is not used.
+``weighted``  Alg. 6 and the thesis' FastSLAM sum with its "centralized
+              weighting map" (§6.1.2), ``sum_s c_s l_s``.
+``mean``      ``sum_s l_s / n``, ``n`` the sensors with an opinion there:
+              unweighted, as the sum is (the weighted version is
+              ``weighted``).
+``median``    the median of the ``l_s`` with an opinion; unweighted.
+============  ==========================================================
+
+The table enters ``weighted`` and ``product`` only; under those two rules a
+sensor of weight 0 is switched off: it abstains everywhere. A NaN abstains
+in its cell or particle under every rule; where every sensor abstains the
+fused value is NaN, and each filter reads NaN as "no evidence" (the
+particle keeps its weight, the grid cell gets a likelihood of 1, as a
+product over no sensor would give).
+
+``normalize="max"`` divides each sensor's values by their largest one before
+fusing, so every sensor's best cell or particle scores 1: the thesis' cure
+for sensors whose scales differ (§6.1.2, one sensor's LOW may be another's
+HIGH). It changes nothing but a constant factor under ``product``, and is
+skipped there. FastSLAM normalizes by default; the grid and the particle
+filter do not.
+
+The book shows where the rules agree (every sensor peaks at the robot) and
+where they do not: a sum keeps the places where only *some* sensors agree, a
+product only the places where *all* do, and one overconfident wrong sensor
+vetoes the truth in a product but only adds a bump to a sum. Weights for
+the grid come from a static table (:data:`STATIC_WEIGHTS`, Alg. 6) or are
+computed per step from how informative each map is (:func:`dynamic_weights`).
 """
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 
 RULES = ("sum", "weighted", "mean", "median", "product")
+"""The fusion rules, the same in the grid filter, the particle filter and FastSLAM."""
+
+NORMALIZE = ("max", "none")
+"""What happens to each sensor's values before fusing: nothing, or divide by their largest."""
+
+TABLE_RULES = ("weighted", "product")
+"""The rules that use the per-sensor weight table."""
 
 STATIC_WEIGHTS = {"ir": 1.0, "joist": 0.5, "light": 1.0, "encoder": 1.0, "compass": 1.0, "gyro": 1.0}
 """Alg. 6's static table: how much each sensor's map counts in a weighted sum.
@@ -29,114 +65,166 @@ The joist map is half-weighted: it only halves the search space (thesis
 §5.1.3.2) and is true at every joist alike, so on its own it says little."""
 
 
-def check_weights(weights, names) -> dict:
-    """Weights for ``names`` from a table (missing names get 1); ``ValueError`` on a weight < 0."""
-    weights = {} if weights is None else dict(weights)
+def check_weights(weights, names=None) -> dict:
+    """A per-sensor weight table as ``{sensor: float >= 0}``; ``ValueError`` naming a bad entry.
+
+    ``None`` is the empty table (every sensor weighs 1). With ``names``, the
+    table is returned for those sensors, a missing one weighing 1.
+    """
+    if weights is None:
+        weights = {}
+    if not isinstance(weights, dict):
+        raise ValueError(f"sensor weights must be a dict {{sensor: weight}}, got {type(weights).__name__}")
     out = {}
-    for name in names:
-        w = weights.get(name, 1.0)
+    for name, w in weights.items():
         if isinstance(w, bool) or not isinstance(w, (int, float, np.floating, np.integer)) or not np.isfinite(w):
             raise ValueError(f"weight of sensor '{name}' must be a finite number >= 0, got {w!r}")
         if w < 0:
             raise ValueError(f"weight of sensor '{name}' must be >= 0, got {w!r}")
-        out[name] = float(w)
-    return out
+        out[str(name)] = float(w)
+    if names is None:
+        return out
+    return {str(n): out.get(str(n), 1.0) for n in names}
 
 
-def _stack(maps: dict):
-    """The maps that have an opinion, stacked ``(S, ...)``, and their names."""
-    if not isinstance(maps, dict):
-        raise ValueError(f"maps must be a dict {{sensor: array}}, got {type(maps).__name__}")
+def _check(values, rule, normalize, log_input):
+    """The sensors with an opinion somewhere, as ``(names, arrays)``, all of one shape."""
+    if rule not in RULES:
+        raise ValueError(f"fusion rule {rule!r} is not known; expected one of {', '.join(RULES)}")
+    if normalize not in NORMALIZE:
+        raise ValueError(f"fusion normalize {normalize!r} is not known; expected one of {', '.join(NORMALIZE)}")
+    if not isinstance(values, dict):
+        raise ValueError(f"fusion needs a dict {{sensor: array}}, got {type(values).__name__}")
+    if not values:
+        raise ValueError("fusion needs at least one sensor's values")
+    what = "log-likelihoods" if log_input else "likelihoods"
     names, arrays, shape = [], [], None
-    for name, m in maps.items():
-        a = np.asarray(m, dtype=float)
+    for name, v in values.items():
+        a = v if type(v) is np.ndarray and v.dtype == np.float64 else np.asarray(v, dtype=float)
         if shape is None:
             shape = a.shape
         elif a.shape != shape:
             raise ValueError(f"map of sensor '{name}' has shape {a.shape}, the others {shape}")
         if a.size == 0:
             raise ValueError(f"map of sensor '{name}' has zero cells")
-        if np.all(np.isnan(a)):
-            continue  # no opinion
-        if np.any(a[~np.isnan(a)] < 0):
-            raise ValueError(f"map of sensor '{name}' has negative likelihoods (min {np.nanmin(a)!r}); likelihoods must be >= 0")
-        if np.any(np.isinf(a)):
-            raise ValueError(f"map of sensor '{name}' has infinite likelihoods")
-        names.append(name)
+        hi = a.max()
+        if hi != hi:  # some NaN
+            if np.isnan(a).all():
+                continue  # no opinion anywhere
+            lo, hi = np.nanmin(a), np.nanmax(a)
+        else:
+            lo = a.min()
+        if not log_input and lo < 0:
+            raise ValueError(f"map of sensor '{name}' has negative likelihoods (min {lo!r}); likelihoods must be >= 0")
+        if hi == np.inf:
+            raise ValueError(f"map of sensor '{name}' has infinite {what}; expected likelihoods >= 0 (log <= finite)")
+        names.append(str(name))
         arrays.append(a)
     return names, arrays, shape
 
 
-def fuse(maps: dict, rule: str = "sum", weights=None) -> np.ndarray:
-    """Fuse sensor probability maps into one (thesis Algs. 5, 6).
+def _fused(values, rule, weights, normalize, log_input):
+    """``(value, is_log, opinion)``: the fused value (log for ``product``, linear otherwise) and where any sensor spoke."""
+    names, arrays, shape = _check(values, rule, normalize, log_input)
+    table = check_weights(weights, names) if rule in TABLE_RULES else dict.fromkeys(names, 1.0)
+    keep = [i for i, n in enumerate(names) if table[n] > 0 or rule not in TABLE_RULES]
+    names, arrays = [names[i] for i in keep], [arrays[i] for i in keep]
+    if not arrays:
+        return np.full(shape, np.nan), rule == "product", np.zeros(shape, dtype=bool)
+    if rule == "product":
+        out = np.zeros(shape)
+        opinion = None
+        with np.errstate(divide="ignore", invalid="ignore"):
+            for name, a in zip(names, arrays):  # a handful of sensors, each over every cell or particle
+                la = a if log_input else np.log(a)
+                ok = ~np.isnan(a)
+                if ok.all():
+                    out += la * table[name]
+                    opinion = ok
+                else:
+                    out += np.where(ok, la * table[name], 0.0)
+                    opinion = ok if opinion is None else opinion | ok
+        return out, True, opinion
+    stack = np.stack(arrays)  # (S, ...)
+    has = ~np.isnan(stack)
+    if log_input:
+        if normalize == "max":
+            top = np.where(has, stack, -np.inf).max(axis=tuple(range(1, stack.ndim)), keepdims=True)
+            stack = stack - np.where(np.isfinite(top), top, 0.0)
+        with np.errstate(invalid="ignore"):
+            lin = np.where(has, np.exp(stack), np.nan)
+    elif normalize == "max":
+        top = np.where(has, stack, -np.inf).max(axis=tuple(range(1, stack.ndim)), keepdims=True)
+        lin = stack / np.where(top > 0, top, 1.0)
+    else:
+        lin = stack
+    if rule == "weighted":
+        lin = lin * np.array([table[n] for n in names]).reshape((-1,) + (1,) * len(shape))
+    opinion = has.any(axis=0)
+    if rule in ("sum", "weighted"):
+        val = np.nansum(lin, axis=0)
+    elif rule == "mean":
+        count = has.sum(axis=0)
+        val = np.nansum(lin, axis=0) / np.where(count > 0, count, 1)
+    else:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # all-NaN columns
+            val = np.nanmedian(lin, axis=0)
+    return val, False, opinion
+
+
+def fuse(values: dict, rule: str = "product", weights=None, normalize: str = "none", log_input: bool = False) -> np.ndarray:
+    """Fuse per-sensor likelihoods into one likelihood per cell or particle.
 
     Parameters
     ----------
-    maps : dict of str -> ndarray
-        One probability map per sensor, all of one shape.
-    rule : {"sum", "weighted", "mean", "median", "product"}
-        ``sum``: Alg. 5, ``M = sum_S M_S``. ``weighted``: Alg. 6,
-        ``M = sum_S w_S M_S``. ``mean`` / ``median``: cell-wise over sensors.
-        ``product``: proper Bayes, ``M ∝ prod_S M_S^{w_S}`` computed in log
-        space and scaled so its largest cell is 1 (so it cannot underflow).
+    values : dict of str -> ndarray
+        One array per sensor, all of one shape: a probability map on a grid
+        or one value per particle. Likelihoods ``>= 0`` (or log-likelihoods
+        with ``log_input``); NaN abstains, and a sensor that is NaN
+        everywhere is left out.
+    rule : {"product", "sum", "weighted", "mean", "median"}
+        See the module's table.
     weights : dict of str -> float, optional
-        Per-sensor weights (``weighted`` and ``product``; default 1 each).
+        The per-sensor table ``c_s`` for ``weighted`` and ``product``
+        (missing sensors weigh 1; weight 0 switches a sensor off).
+    normalize : {"none", "max"}
+        Divide each sensor's values by their largest before fusing.
+    log_input : bool
+        ``values`` are log-likelihoods (FastSLAM's sensors give those).
 
     Returns
     -------
     ndarray
-        The fused map. With no sensor having an opinion: all ones for
-        ``product`` (a uniform likelihood), zeros for the sums.
+        The fused likelihood, NaN where no sensor has an opinion. A
+        likelihood counts only up to a constant factor; the ``product`` is
+        returned scaled so that its largest value is 1 (it cannot
+        underflow), the other rules as they are.
 
     Raises
     ------
     ValueError
-        An unknown rule, a negative weight or likelihood, maps of different
-        shapes, a map of zero cells.
+        An unknown rule, a negative weight or likelihood, arrays of
+        different shapes, an array of zero cells, no sensor at all.
     """
-    if rule not in RULES:
-        raise ValueError(f"fusion rule {rule!r} is not known; expected one of {', '.join(RULES)}")
-    names, arrays, shape = _stack(maps)
-    w = check_weights(weights, list(maps))
-    if shape is None:
-        raise ValueError("fuse needs at least one map")
-    if not arrays:
-        return np.ones(shape) if rule == "product" else np.zeros(shape)
-    if rule == "product":
-        lg = fuse_log(maps, weights)
-        return np.exp(lg - _safe_max(lg))
-    stack = np.stack(arrays)
-    if rule in ("sum", "weighted"):
-        ws = np.array([w[n] if rule == "weighted" else 1.0 for n in names]).reshape((-1,) + (1,) * len(shape))
-        return np.nansum(stack * ws, axis=0)
-    with np.errstate(all="ignore"):
-        import warnings
-
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            out = np.nanmean(stack, axis=0) if rule == "mean" else np.nanmedian(stack, axis=0)
-    return np.nan_to_num(out, nan=0.0)
+    val, is_log, opinion = _fused(values, rule, weights, normalize, log_input)
+    if is_log:  # the product: scaled so that its largest value is 1, so it cannot underflow
+        top = np.max(val, where=opinion, initial=-np.inf)
+        val = np.exp(val - (top if np.isfinite(top) else 0.0))
+    return np.where(opinion, val, np.nan)
 
 
-def _safe_max(a):
-    m = np.max(a)
-    return m if np.isfinite(m) else 0.0
+def fuse_log(values: dict, rule: str = "product", weights=None, normalize: str = "none", log_input: bool = False) -> np.ndarray:
+    """:func:`fuse`, returning the fused *log*-likelihood (``-inf`` where it is 0, NaN where no sensor spoke).
 
-
-def fuse_log(maps: dict, weights=None) -> np.ndarray:
-    """The product rule in log space: ``sum_S w_S log M_S`` (NaN abstains; ``-inf`` where a map is 0)."""
-    names, arrays, shape = _stack(maps)
-    w = check_weights(weights, list(maps))
-    if shape is None:
-        raise ValueError("fuse_log needs at least one map")
-    out = np.zeros(shape)
-    with np.errstate(divide="ignore", invalid="ignore"):
-        for name, a in zip(names, arrays):  # a handful of sensors
-            if w[name] == 0:
-                continue
-            la = np.log(a) * w[name]
-            out += np.where(np.isnan(a), 0.0, la)
-    return out
+    The ``product`` never leaves log space, so it cannot underflow however
+    many sharp sensors are multiplied.
+    """
+    val, is_log, opinion = _fused(values, rule, weights, normalize, log_input)
+    if not is_log:
+        with np.errstate(divide="ignore"):
+            val = np.log(np.where(opinion, val, 1.0))
+    return np.where(opinion, val, np.nan)
 
 
 def map_sharpness(m: np.ndarray) -> float:

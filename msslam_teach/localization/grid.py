@@ -11,8 +11,9 @@ heading bins. Each step runs the two lines of the Bayes filter (Alg. 1):
   with ``scipy.signal.fftconvolve`` over the cell axes; the turn first
   shifts the belief round the heading axis (circularly) by the gyro's turn.
 * **update** (line 4): the belief is multiplied by the fused sensor
-  likelihood (:func:`~msslam_teach.localization.fusion.fuse` — the thesis'
-  sum, Alg. 5/6, or the product of proper Bayes) and normalized. A posterior
+  likelihood (:func:`~msslam_teach.localization.fusion.fuse`, the fusion
+  module every filter shares — the thesis' sum, Alg. 5/6, or the product of
+  proper Bayes) and normalized. A posterior
   that is zero everywhere is an error (:class:`ZeroPosteriorError`), never a
   silent division giving NaN.
 
@@ -31,16 +32,11 @@ import numpy as np
 from scipy.signal import fftconvolve
 from scipy.special import ndtr
 
-from msslam_teach.io.types import Control, Scan
+from msslam_teach.io.types import SCAN_SENSORS, Control, Scan
 from msslam_teach.localization.fusion import ESTIMATORS, RULES, check_weights, dynamic_weights, fuse, fuse_log
-from msslam_teach.sensing import GridSpec, models_for
+from msslam_teach.sensing import GridSpec, models_for, scan_models
 from msslam_teach.sensing.encoder import encoder_reading
 from msslam_teach.world.geometry import wrap_angle
-
-GRID_SENSORS = ("ir", "joist", "light", "compass")
-"""Scan sensors the grid filter turns into probability maps; the encoder and
-gyro drive the prediction (and the encoder ring in the memoryless mode)."""
-
 
 class ZeroPosteriorError(ValueError):
     """The prior times the likelihood is zero everywhere: the readings
@@ -122,7 +118,7 @@ class GridConfig:
             raise ValueError(f"grid uniform_mix must be in [0, 1), got {v!r}")
         if not isinstance(self.weights, dict):
             raise ValueError(f"grid weights must be a dict {{sensor: weight}}, got {self.weights!r}")
-        object.__setattr__(self, "weights", check_weights(self.weights, list(self.weights)))
+        object.__setattr__(self, "weights", check_weights(self.weights))
 
 
 # -- the two lines of Alg. 1 on a grid ------------------------------------
@@ -232,7 +228,11 @@ class GridLocalizer:
         The start pose; with ``unknown_start`` only its heading is used on a
         2-D grid (the thesis assumes the heading known), nothing on a 3-D grid.
     sensors : sequence of str
-        Sensors the filter may use (others in the scan are ignored).
+        Sensors the filter may use (others in the scan are ignored): every
+        registered scan sensor with a model (:mod:`msslam_teach.sensing.registry`;
+        built in: ``ir, joist, light, compass``) gives a probability map; the
+        encoder and gyro drive the prediction (and the encoder ring in the
+        memoryless mode).
     config : GridConfig
     noise : NoiseConfig, optional
         The sensor noise the models assume (simulator defaults if None).
@@ -249,18 +249,18 @@ class GridLocalizer:
         prediction there (and, with ``unknown_start``, restarted uniform).
     """
 
-    def __init__(self, world, start, sensors=GRID_SENSORS, config: GridConfig | None = None, noise=None, models=None, recorder=None):
+    def __init__(self, world, start, sensors=SCAN_SENSORS, config: GridConfig | None = None, noise=None, models=None, recorder=None):
         self.world = world
         self.config = config or GridConfig()
         cfg = self.config
         self.grid = GridSpec.for_world(world, cfg.cell, cfg.heading_bins)
         self.sensors = tuple(sensors)
-        use = [s for s in self.sensors if s in GRID_SENSORS]
-        if cfg.heading_bins == 0:
-            use = [s for s in use if s != "compass"]  # says nothing about x, y
+        use = scan_models(self.sensors)
         if models is None:
             models = models_for(world, use, noise)
         self.models = {s: models[s] for s in use if s in models}
+        if cfg.heading_bins == 0:  # a heading-only sensor (the compass) says nothing about x, y
+            self.models = {s: m for s, m in self.models.items() if getattr(m, "informs_position", True)}
         self.ring = None
         if not cfg.memory and "encoder" in self.sensors:
             self.ring = models_for(world, ["encoder"], noise)["encoder"]
@@ -300,7 +300,12 @@ class GridLocalizer:
         return maps
 
     def fused_map(self, maps: dict) -> np.ndarray:
-        """The fused likelihood of ``maps`` with this filter's rule and weights."""
+        """The fused likelihood of ``maps`` with this filter's rule and weights.
+
+        A cell where no sensor has an opinion gets the likelihood 1, "no
+        evidence", as in the particle filter. The product is scaled so that
+        its largest cell is 1, so it cannot underflow.
+        """
         cfg = self.config
         weights = dict(cfg.weights)
         if cfg.dynamic:
@@ -308,7 +313,13 @@ class GridLocalizer:
         maps = {k: m for k, m in maps.items() if not np.all(np.isnan(m))}
         if not maps:
             return np.ones(self.grid.shape)  # no sensor has an opinion: a flat likelihood
-        return fuse(maps, cfg.fusion, weights)
+        if cfg.fusion == "product":
+            lg = fuse_log(maps, "product", weights)
+            lg = np.where(np.isnan(lg), 0.0, lg)
+            top = np.max(lg)
+            return np.exp(lg - (top if np.isfinite(top) else 0.0))
+        fused = fuse(maps, cfg.fusion, weights)
+        return np.where(np.isnan(fused), 1.0, fused)
 
     # -- step -----------------------------------------------------------------
     def predict(self, control: Control) -> None:
@@ -373,7 +384,7 @@ class GridLocalizer:
 _OPTIONS = {f for f in GridConfig.__dataclass_fields__}
 
 
-def make_grid_localizer(world, start, sensors=GRID_SENSORS, rng=None, recorder=None, noise=None, models=None, **options):
+def make_grid_localizer(world, start, sensors=SCAN_SENSORS, rng=None, recorder=None, noise=None, models=None, **options):
     """Factory for the method registry (``--method grid``).
 
     ``options`` are :class:`GridConfig` fields (``fusion``, ``heading_bins``,
@@ -390,12 +401,10 @@ def make_grid_localizer(world, start, sensors=GRID_SENSORS, rng=None, recorder=N
 
 
 __all__ = [
-    "GRID_SENSORS",
     "GridConfig",
     "GridLocalizer",
     "ZeroPosteriorError",
     "bayes_update",
-    "fuse_log",
     "make_grid_localizer",
     "motion_kernels",
     "predict_grid",

@@ -10,9 +10,10 @@ One step, as in thesis Fig. 6.2:
    "Grid Calculation" improvement of §5.2.2.1) and every particle can have
    its own heading (§5.2.2.2). NaN abstains; a sensor with no reading is
    skipped; if no sensor has an opinion the weights stay as they were.
-3. **Fuse** the sensors' likelihoods per particle: the thesis' sum (Alg. 5),
-   a weighted sum with a central weight table (Alg. 6), mean, median, or the
-   product (proper Bayes, in the log domain).
+3. **Fuse** the sensors' likelihoods per particle with the fusion module
+   every filter shares (:mod:`msslam_teach.localization.fusion`): the
+   thesis' sum (Alg. 5), a weighted sum with a central weight table
+   (Alg. 6), mean, median, or the product (proper Bayes, in the log domain).
 4. **Accumulate** the weight between resamplings (eq. 5.4) and **resample**
    when the policy says so (every step, every k steps, or low ESS).
 5. **Watch for a kidnapping** (App. C.2) and, on an alarm, **regenerate**
@@ -27,7 +28,6 @@ Book chapter *Particle filters*.
 from __future__ import annotations
 
 import math
-import warnings
 from dataclasses import dataclass, field, replace
 
 import numpy as np
@@ -38,11 +38,6 @@ from msslam_teach.localization.kidnap import KidnapConfig, KidnapDetector, cloud
 from msslam_teach.localization.motion import MotionNoise, predict_known_heading, predict_with_heading
 from msslam_teach.localization.particles import ParticleSet, ResamplingPolicy, check_count, effective_sample_size, filter_weights, get_resampler, weighted_sum
 from msslam_teach.world.geometry import wrap_angle
-
-WEIGHT_SENSORS = ("ir", "joist", "light", "compass")
-"""Sensors that weight particles. The gyro and the wheel encoder report
-through the control and drive the prediction (Alg. 9) instead."""
-
 
 @dataclass(frozen=True)
 class PFConfig:
@@ -133,7 +128,7 @@ class PFConfig:
         for name in ("fusion", "generation_fusion"):
             if getattr(self, name) not in RULES:
                 raise ValueError(f"{name} rule {getattr(self, name)!r} is not known; expected one of {', '.join(RULES)}")
-        object.__setattr__(self, "sensor_weights", check_weights(self.sensor_weights, list(dict(self.sensor_weights))))
+        object.__setattr__(self, "sensor_weights", check_weights(self.sensor_weights))
         if not isinstance(self.motion, MotionNoise):
             raise ValueError(f"motion must be a MotionNoise, got {type(self.motion).__name__}")
         if self.heading not in ("gyro", "known"):
@@ -171,8 +166,9 @@ class ParticleFilter:
     ----------
     world : WorldMap
     models : dict of str -> SensorModel
-        The sensor algorithms, e.g. ``msslam_teach.sensing.models_for(world,
-        ["ir", "joist", "light", "compass"])``; the key is the reading's
+        The sensor models, e.g. ``msslam_teach.sensing.models_for(world,
+        ["ir", "joist", "light", "compass"])`` (any registered sensor, see
+        :mod:`msslam_teach.sensing.registry`); the key is the reading's
         sensor name.
     start : (3,) array
         The start pose (used unless ``config.unknown_start``).
@@ -335,8 +331,8 @@ class ParticleFilter:
         out = {}
         n = len(poses)
         for name, model in self.models.items():
-            if position_only and name == "compass":
-                continue
+            if position_only and not getattr(model, "informs_position", True):
+                continue  # a heading-only sensor (the compass) on a map of positions
             reading = scan.get(name)
             if reading is None:
                 continue
@@ -355,59 +351,16 @@ class ParticleFilter:
         return out
 
     def _fuse_values(self, per: dict, n: int, rule: str) -> np.ndarray:
-        """Fused likelihood per particle; NaN where no sensor has an opinion."""
+        """Fused likelihood per particle (:func:`~msslam_teach.localization.fusion.fuse`); NaN where no sensor has an opinion."""
         if not per:
             return np.full(n, np.nan)
-        spoke = np.zeros(n, dtype=bool)
-        for w in per.values():
-            spoke |= ~np.isnan(w)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            if rule == "product":
-                fused = np.exp(fuse_log(per, self.config.sensor_weights))
-            else:
-                fused = fuse(per, rule, self.config.sensor_weights)
-        return np.where(spoke, fused, np.nan)
+        return fuse(per, rule, self.config.sensor_weights)
 
-    def _log_likelihood(self, per: dict, complete: set | None = None) -> np.ndarray:
-        """Fused log-likelihood per particle, NaN where no sensor has an opinion.
-
-        ``complete``: the sensors known to have no NaN (see
-        :meth:`_sensor_likelihoods`); None means look.
-        """
-        n = self.particles.n
+    def _log_likelihood(self, per: dict) -> np.ndarray:
+        """Fused log-likelihood per particle (:func:`~msslam_teach.localization.fusion.fuse_log`), NaN where no sensor has an opinion."""
         if not per:
-            return np.full(n, np.nan)
-        if self.config.fusion == "product":
-            # Σ_s c_s log ℓ_s over the sensors with an opinion (fuse_log's rule,
-            # written out: this is the hot path)
-            ll = None  # the first term is taken as it is (0 + x is x)
-            spoke = None
-            everyone = False  # some sensor spoke at every particle
-            table = self.config.sensor_weights
-            with np.errstate(divide="ignore"):
-                for name, w in per.items():  # a handful of sensors
-                    c = table.get(name, 1.0)
-                    if complete is not None and name in complete:
-                        ok = None
-                    else:
-                        ok = ~np.isnan(w)
-                        if ok.all():
-                            ok = None
-                    if ok is None:  # the usual case: no masking needed
-                        everyone = True
-                        term = np.log(w) if c == 1.0 else c * np.log(w)
-                    else:
-                        spoke = ok if spoke is None else spoke | ok
-                        term = np.where(ok, c * np.log(np.where(ok, w, 1.0)), 0.0)
-                    if ll is None:
-                        ll = term + 0.0  # a fresh array; + 0.0 turns -0.0 into 0.0 as np.zeros(n) + term did
-                    else:
-                        ll += term
-            return ll if everyone or spoke.all() else np.where(spoke, ll, np.nan)
-        fused = self._fuse_values(per, n, self.config.fusion)
-        with np.errstate(divide="ignore"):
-            return np.log(fused)
+            return np.full(self.particles.n, np.nan)
+        return fuse_log(per, self.config.fusion, self.config.sensor_weights)
 
     # -- the step -------------------------------------------------------------
     def step(self, control, scan) -> None:
@@ -438,7 +391,7 @@ class ParticleFilter:
             kidnapped = self.detector.update(scores)
             ratio = self.detector.ratio
         # 3-4. fuse and filter the weights (eq. 5.4); all abstain -> unchanged
-        ll = self._log_likelihood(per, complete)
+        ll = self._log_likelihood(per)
         p.log_w = log_w = filter_weights(p.log_w, ll, resampled=False, memory=cfg.resampling.memory)
         top = log_w.max()
         if not (math.isfinite(top) or np.isfinite(log_w).any()):
@@ -511,8 +464,9 @@ def make_pf(world, start, sensors=("ir", "joist", "light"), rng=None, recorder=N
     world : WorldMap
     start : (3,) array
     sensors : sequence of str
-        Sensors the filter may use; ``ir, joist, light, compass`` weight the
-        particles, ``gyro`` and ``encoder`` drive the prediction.
+        Sensors the filter may use: every registered scan sensor with a
+        model (built in: ``ir, joist, light, compass``) weights the
+        particles; ``gyro`` and ``encoder`` drive the prediction.
     rng : numpy.random.Generator
     recorder : Recorder, optional
     options : dict
@@ -527,7 +481,7 @@ def make_pf(world, start, sensors=("ir", "joist", "light"), rng=None, recorder=N
         the CLI's ``map``, ``sensors``, ``seed``, ``json`` and ``method``
         are accepted and ignored.
     """
-    from msslam_teach.sensing import models_for
+    from msslam_teach.sensing import models_for, scan_models
 
     opts = dict(options)
     for ignored in ("map", "sensors", "seed", "json", "method"):
@@ -569,7 +523,7 @@ def make_pf(world, start, sensors=("ir", "joist", "light"), rng=None, recorder=N
     if kw.get("unknown_start") and "injection" not in kw:
         kw["injection"] = 0.1  # §5.2.2.1: draw some particles from the map until the cloud gathers
     config = PFConfig(**kw)
-    names = [s for s in sensors if s in WEIGHT_SENSORS]
+    names = scan_models(sensors)  # registered scan sensors with a model; gyro and encoder drive the prediction
     models = models_for(world, names, noise, **dict(model_options))
     return ParticleFilter(world, models, start, config, rng, recorder)
 
@@ -579,4 +533,4 @@ def with_config(pf_config: PFConfig, **changes) -> PFConfig:
     return replace(pf_config, **changes)
 
 
-__all__ = ["WEIGHT_SENSORS", "PFConfig", "ParticleFilter", "make_pf", "with_config"]
+__all__ = ["PFConfig", "ParticleFilter", "make_pf", "with_config"]

@@ -18,7 +18,7 @@ draws them the right way up.
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
+from abc import ABC
 from dataclasses import dataclass
 
 import numpy as np
@@ -177,12 +177,49 @@ def finite_number(value, what: str) -> float:
 
 
 class SensorModel(ABC):
-    """Base of every sensor algorithm (thesis §5.1.2, §6.1, Fig. 6.1).
+    """The sensor contract: what every filter asks of a sensor (thesis §5.1.2, §6.1, Fig. 6.1).
 
-    Subclasses set :attr:`sensor` and implement :meth:`weight`; they override
-    :meth:`likelihood_grid` where the thesis builds the map another way than
-    cell by cell, and :meth:`candidates` where the map can be sampled
-    directly.
+    A sensor answers one question, ``P(z | X, M)`` (eq. 5.1): how likely is
+    this reading if the robot is at this pose? The grid filter, the particle
+    filter and FastSLAM all ask it the same way, so a new sensor is written
+    once and plugs into all three by registering it
+    (:func:`~msslam_teach.sensing.registry.register_sensor`), with no change
+    to any filter (thesis §6.3: switching sensors is "only 1 line of code").
+
+    **Write** (all vectorized over the poses, no Python loop over them):
+
+    * :attr:`sensor`: the name of the readings it handles
+      (:class:`~msslam_teach.io.types.Reading` ``.sensor``);
+    * :meth:`log_weight` *or* :meth:`weight`, one of the two: the
+      (log-)likelihood of a reading at each of ``P`` poses ``(P, 3)``
+      ``[x, y, theta]`` → ``(P,)``; **NaN where the sensor has no opinion**
+      (a never-visited cell of a learned map, a scan with no corner). The
+      other method follows. Likelihoods need not be normalized, but the
+      scale of one sensor against another matters to the sum rules
+      (:mod:`msslam_teach.localization.fusion`);
+    * a ``from_world(world, noise=None, **options)`` class method (or an
+      ``__init__(world, **options)``) that builds it for a map.
+
+    **Optionally override**:
+
+    * :meth:`likelihood_grid`: the probability map on a
+      :class:`GridSpec` (default: :meth:`weight` at every cell centre);
+      override when the map can be built faster than cell by cell;
+    * :meth:`candidates`: poses drawn from that map (particle generation);
+    * :attr:`needs_heading` (False when the likelihood does not depend on
+      the heading) and :attr:`informs_position` (False for a heading-only
+      sensor such as the compass: a 2-D grid and the particle filter's map
+      of free cells leave it out);
+    * for a map learned *per particle* in FastSLAM: :meth:`update` (train
+      the map from the reading at the particles' poses, after the weights
+      are taken) and :meth:`resample` (keep particles ``index``: copy the
+      per-particle state by fancy indexing, so no two particles share a
+      map); :meth:`stats` for the recorder. A known map needs neither.
+
+    The filters fuse the sensors' likelihoods with one module
+    (:mod:`msslam_teach.localization.fusion`): NaN abstains under every
+    rule. A bad reading (NaN data, a bearing outside [-pi, pi]) raises
+    ``ValueError`` naming it.
 
     Attributes
     ----------
@@ -195,8 +232,13 @@ class SensorModel(ABC):
     sensor: str = ""
     world = None
 
-    # -- the four methods --------------------------------------------------
-    @abstractmethod
+    needs_heading: bool = True
+    """Whether the map on a 2-D grid depends on the (known) heading."""
+
+    informs_position: bool = True
+    """Whether the likelihood depends on the position (False: heading only)."""
+
+    # -- the likelihood: write one of the two --------------------------------
     def weight(self, reading: Reading, poses) -> np.ndarray:
         """Likelihood of ``reading`` at each pose.
 
@@ -210,10 +252,16 @@ class SensorModel(ABC):
         -------
         (P,) ndarray
             Non-negative likelihoods; NaN where the sensor has no opinion.
+            By default ``exp`` of :meth:`log_weight`.
         """
+        if type(self).log_weight is SensorModel.log_weight:
+            raise NotImplementedError(f"{type(self).__name__} must define weight(reading, poses) or log_weight(reading, poses)")
+        return np.exp(self.log_weight(reading, poses))
 
     def log_weight(self, reading: Reading, poses) -> np.ndarray:
-        """``log`` of :meth:`weight` (``-inf`` where the weight is 0, NaN kept)."""
+        """``log`` of :meth:`weight` (``-inf`` where the weight is 0, NaN kept), ``(P,)``."""
+        if type(self).weight is SensorModel.weight:
+            raise NotImplementedError(f"{type(self).__name__} must define weight(reading, poses) or log_weight(reading, poses)")
         w = self.weight(reading, poses)
         with np.errstate(divide="ignore"):
             return np.log(w)
@@ -232,12 +280,12 @@ class SensorModel(ABC):
         Returns
         -------
         ndarray of ``grid.shape``
-            Non-negative; all NaN when the sensor has no opinion.
+            Non-negative; NaN where the sensor has no opinion.
         """
         grid = check_grid(grid)
         self._check_heading(grid, heading)
         poses = grid.cell_poses(heading)
-        return self.weight(reading, poses).reshape(grid.shape)
+        return np.asarray(self.weight(reading, poses), dtype=float).reshape(grid.shape)
 
     def candidates(self, reading: Reading, n: int, rng: np.random.Generator, heading: float | None = None) -> np.ndarray:
         """``n`` poses drawn from the sensor's probability map.
@@ -258,6 +306,17 @@ class SensorModel(ABC):
         probs = self.likelihood_grid(reading, grid, heading=0.0 if heading is None else heading).ravel()
         return np.column_stack([*_draw_cells(grid, probs, n, rng), th])
 
+    # -- per-particle state (FastSLAM; nothing for a known map) ---------------
+    def update(self, reading: Reading, poses) -> None:
+        """Train the sensor's map from ``reading`` at the particles' ``poses`` (nothing for a known map)."""
+
+    def resample(self, index) -> None:
+        """Keep particles ``index`` ``(P,)``: copy per-particle state by that index (nothing for a known map)."""
+
+    def stats(self) -> dict:
+        """What the last step saw, for the recorder and the kidnap detector."""
+        return {}
+
     # -- helpers for subclasses -------------------------------------------
     def _check_reading(self, reading) -> None:
         if not isinstance(reading, Reading):
@@ -270,9 +329,6 @@ class SensorModel(ABC):
             raise ValueError(f"{type(self).__name__}.likelihood_grid on a 2-D grid needs the known heading (heading=...)")
         if heading is not None:
             finite_number(heading, "heading")
-
-    needs_heading: bool = True
-    """Whether the map on a 2-D grid depends on the (known) heading."""
 
 
 def check_count(n) -> int:

@@ -58,6 +58,7 @@ def gyro_reading(previous: float, turn: float, t: float = 0.0) -> Reading:
 
 class _HeadingModel(SensorModel):
     needs_heading = False
+    informs_position = False  # a heading says nothing about x, y
 
     def __init__(self, world, config: HeadingConfig | None = None):
         self.world = world

@@ -26,6 +26,12 @@ from msslam_teach.sensing._config import bearing, fraction, positive
 from msslam_teach.sensing.base import SensorModel, as_generator, check_count, check_grid, check_poses, finite_number
 
 
+def require_beacon(world) -> None:
+    """ValueError unless ``world`` has a light beacon (FastSLAM's light algorithm needs one)."""
+    if world.beacon is None:
+        raise ValueError(f"the light sensor needs a beacon, but map {world.name!r} has none (set 'beacon' in the map file, or leave light out of --sensors)")
+
+
 @dataclass(frozen=True)
 class LightConfig:
     """Settings of the light probability map (§5.1.3.3).

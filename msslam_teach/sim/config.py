@@ -9,6 +9,19 @@ import numpy as np
 from msslam_teach.io.types import SENSORS
 
 
+def _registered(name) -> bool:
+    """A scan sensor registered from outside the simulator's own (msslam_teach.sensing.registry)."""
+    from msslam_teach.sensing.registry import get_sensor, is_sensor
+
+    return is_sensor(name) and get_sensor(name).kind == "scan"
+
+
+def _known() -> tuple:
+    from msslam_teach.sensing.registry import sensor_names
+
+    return SENSORS + tuple(n for n in sensor_names("scan") if n not in SENSORS)
+
+
 def _check(name, value, low=0.0, low_open=False):
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
         raise ValueError(f"{name} must be a finite number, got {value!r}")
@@ -126,15 +139,15 @@ class SimConfig:
     def __post_init__(self):
         sensors = tuple(self.sensors)
         for s in sensors:
-            if s not in SENSORS:
-                raise ValueError(f"unknown sensor {s!r}; expected some of {', '.join(SENSORS)}")
+            if s not in SENSORS and not _registered(s):
+                raise ValueError(f"unknown sensor {s!r}; expected some of {', '.join(_known())}")
         if len(set(sensors)) != len(sensors):
             raise ValueError(f"sensors lists a sensor twice: {sensors!r}")
         object.__setattr__(self, "sensors", sensors)
         fails = {}
         for s, window in dict(self.failures).items():
-            if s not in SENSORS:
-                raise ValueError(f"failures names unknown sensor {s!r}; expected one of {', '.join(SENSORS)}")
+            if s not in SENSORS and not _registered(s):
+                raise ValueError(f"failures names unknown sensor {s!r}; expected one of {', '.join(_known())}")
             if isinstance(window, (int, np.integer)):
                 window = (int(window), None)
             first, last = window

@@ -45,6 +45,9 @@ class Simulator(RobotSource):
         self.seed = seed
         children = np.random.SeedSequence(seed).spawn(len(_STREAMS))
         self._rng = {name: np.random.default_rng(ss) for name, ss in zip(_STREAMS, children)}
+        # sensors registered from outside (msslam_teach.sensing.registry): their own simulate and stream
+        self._extra = {s: simsensors.registered_simulator(s) for s in self.config.sensors if s not in SENSORS}
+        self._rng.update({s: simsensors.sensor_stream(seed, s) for s in self._extra})
         self._pose = np.array(world.start, dtype=float)
         self.step_index = 0
         self.kidnapped_at = None
@@ -115,7 +118,8 @@ class Simulator(RobotSource):
         joist = simsensors.joist_reading(pose, world, noise, self._rng["joist"])
         light = simsensors.light_bearing(pose, world, noise, self._rng["light"])
         compass = simsensors.compass_heading(pose, world, noise, self._rng["compass"])
-        for name, data in (("ir", ir), ("joist", joist), ("light", light), ("compass", compass)):
+        extra = [(name, simulate(pose.copy(), world, noise, self._rng[name])) for name, simulate in self._extra.items()]
+        for name, data in (("ir", ir), ("joist", joist), ("light", light), ("compass", compass), *extra):
             if data is not None and self._active(name):
                 readings.append(Reading(name, t, data))
         self.step_index += 1

@@ -2,14 +2,21 @@
 
 Each function takes the true pose, the world, the noise settings and a
 ``numpy.random.Generator`` and returns the sensor's data, or ``None`` when the
-sensor has nothing to report (the beacon out of range).
+sensor has nothing to report (the beacon out of range). They are the
+``simulate`` role of the built-in sensors in the sensor registry
+(:func:`~msslam_teach.sensing.registry.register_sensor`); a sensor from
+outside registers its own, and the simulator draws it from
+:func:`sensor_stream`.
 """
 
 from __future__ import annotations
 
+import zlib
+
 import numpy as np
 
 from msslam_teach.io.types import RangeScan
+from msslam_teach.sensing.registry import _mark_builtin, get_sensor, register_sensor, sensor_names
 from msslam_teach.sim.config import NoiseConfig
 from msslam_teach.world.geometry import ray_cast, wrap_angle
 from msslam_teach.world.maps import WorldMap
@@ -54,3 +61,34 @@ def compass_heading(pose, world: WorldMap, noise: NoiseConfig, rng: np.random.Ge
         if x0 <= pose[0] <= x1 and y0 <= pose[1] <= y1:
             heading += bias
     return float(wrap_angle(heading))
+
+
+register_sensor("ir", simulate=ir_scan)
+register_sensor("joist", simulate=joist_reading)
+register_sensor("light", simulate=light_bearing)
+register_sensor("compass", simulate=compass_heading)
+_mark_builtin("ir", "joist", "light", "compass")
+BUILTIN_SCAN = ("ir", "joist", "light", "compass")
+"""The simulator's own scan sensors, each drawn every step from its stream."""
+
+
+def sensor_stream(seed, name: str) -> np.random.Generator:
+    """The noise stream of a registered (not built-in) sensor ``name`` for a run of ``seed``.
+
+    A child of ``SeedSequence(seed)`` keyed by the name (CRC-32, offset past
+    the built-in streams' indices): the same seed gives the same readings
+    whatever other sensors are on, so paired comparisons with and without
+    the sensor stay paired.
+    """
+    root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    key = (1 << 32) + zlib.crc32(name.encode("utf-8"))
+    return np.random.default_rng(np.random.SeedSequence(root.entropy, spawn_key=tuple(root.spawn_key) + (key,), pool_size=root.pool_size))
+
+
+def registered_simulator(name: str):
+    """The ``simulate(pose, world, noise, rng)`` registered for scan sensor ``name``; ValueError if none."""
+    spec = get_sensor(name)
+    if spec.kind != "scan" or spec.simulate is None:
+        raise ValueError(f"the simulator cannot produce {name!r} readings: no simulate role is registered for it "
+                         f"(simulated sensors: {', '.join(sensor_names('scan', 'simulate'))})")
+    return spec.simulate

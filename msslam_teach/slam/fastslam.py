@@ -10,7 +10,9 @@ The filter is the conventional FastSLAM loop with the sensor side opened up
    created the first time such a reading arrived (lazy initialization,
    App. C.2) — a reading no algorithm handles is reported once and ignored;
 3. the weights are **fused** by the chosen rule with the central per-sensor
-   weight table (:mod:`msslam_teach.slam.fusion`; the thesis sums);
+   weight table (:mod:`msslam_teach.localization.fusion`, the one fusion
+   module of every filter; the thesis sums with the table, the rule
+   ``weighted``);
 4. each sensor **trains** its map (the IR landmarks already did while
    weighing);
 5. the weights pass the **weight filter** between resamplings (eq. 5.4, or
@@ -37,9 +39,10 @@ from msslam_teach.io.types import Control, Scan
 from msslam_teach.localization.estimates import ESTIMATORS, extract_estimate
 from msslam_teach.localization.motion import MotionNoise, predict_with_heading
 from msslam_teach.localization.particles import ParticleSet, ResamplingPolicy, filter_weights, get_resampler
-from msslam_teach.slam.fusion import NORMALIZE, RULES, check_sensor_weights, fuse_log_weights
+from msslam_teach.localization.fusion import NORMALIZE, RULES, check_weights, fuse_log
+from msslam_teach.sensing.registry import get_sensor, is_sensor
 from msslam_teach.slam.landmarks import LandmarkConfig
-from msslam_teach.slam.sensors import SENSOR_ALGORITHMS, SlamSensor, require_beacon
+from msslam_teach.slam.sensors import SlamSensor, make_algorithm
 
 THESIS_SENSOR_WEIGHTS = {"ir": 1.0, "joist": 1.0, "light": 1.0, "compass": 1.0}
 
@@ -65,12 +68,14 @@ class FastSLAMConfig:
         Number of particles (thesis: 100, "a reasonable trade-off").
     fusion : str
         ``product`` (default: Bayes' rule in log space), ``sum`` (the
-        thesis' choice), ``mean`` or ``median``. Over 20 seeds the product
+        thesis' choice; with the central table it is ``weighted``),
+        ``weighted``, ``mean`` or ``median``, as defined for every filter in
+        :mod:`msslam_teach.localization.fusion`. Over 20 seeds the product
         beats the sum clearly on the thesis run (see the book's Table 6.1),
         so it is the default; the sum is one argument away.
     sensor_weights : dict
-        The central per-sensor weight table ``{sensor: c_s}``; missing
-        sensors weigh 1.
+        The central per-sensor weight table ``{sensor: c_s}`` of the
+        ``weighted`` and ``product`` rules; missing sensors weigh 1.
     normalize : str
         ``max``: scale each sensor's weights so its best particle scores 1
         before fusing (thesis §6.1.2, "resolved by normalizing"); ``none``.
@@ -122,7 +127,7 @@ class FastSLAMConfig:
             raise ValueError(f"fusion must be one of {', '.join(RULES)}, got {self.fusion!r}")
         if self.normalize not in NORMALIZE:
             raise ValueError(f"normalize must be one of {', '.join(NORMALIZE)}, got {self.normalize!r}")
-        object.__setattr__(self, "sensor_weights", check_sensor_weights(self.sensor_weights))
+        object.__setattr__(self, "sensor_weights", check_weights(self.sensor_weights))
         get_resampler(self.resampler)
         if self.estimate not in ESTIMATORS:
             raise ValueError(f"estimate must be one of {', '.join(ESTIMATORS)}, got {self.estimate!r}")
@@ -160,7 +165,9 @@ class FastSLAM:
         Passed to the sensor factories (e.g. ``joist_map`` for a learned
         joist map, ``joist_config``, ``light_config``).
     algorithms : dict, optional
-        Extra or replacement factories ``{sensor: factory(world, P, options)}``.
+        Extra or replacement factories ``{sensor: factory(world, P, options)}``;
+        every other sensor's algorithm comes from the sensor registry
+        (:func:`~msslam_teach.slam.sensors.make_algorithm`).
 
     Attributes
     ----------
@@ -186,8 +193,7 @@ class FastSLAM:
         self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
         self._estimate_rng = np.random.default_rng(self.rng.integers(2**63))
         self.recorder = recorder
-        self.factories = dict(SENSOR_ALGORITHMS)
-        self.factories.update(algorithms or {})
+        self.factories = dict(algorithms or {})
         self.allowed = None if sensors is None else tuple(sensors)
         self.sensor_options = dict(sensor_options or {})
         self.sensor_options.setdefault("landmarks", self.config.landmarks)
@@ -211,8 +217,9 @@ class FastSLAM:
         self.resampler = get_resampler(self.config.resampler)
         # a sensor in the list whose algorithm cannot work on this map is an
         # error now, not at its first reading (e.g. light without a beacon)
-        if self.allowed is not None and "light" in self.allowed and self.factories.get("light") is SENSOR_ALGORITHMS["light"]:
-            require_beacon(world)
+        for name in self.allowed or ():
+            if name not in self.factories and is_sensor(name) and get_sensor(name).check is not None:
+                get_sensor(name).check(world)
 
     # -- sensors -----------------------------------------------------------
     def _report(self, text: str) -> None:
@@ -229,11 +236,11 @@ class FastSLAM:
         if name in self.ignored:
             return None
         factory = self.factories.get(name)
-        if factory is None:
+        algo = make_algorithm(name, self.world, self.particles.n, self.sensor_options) if factory is None else factory(self.world, self.particles.n, self.sensor_options)
+        if algo is None:
             self.ignored.append(name)
             self._report(f"FastSLAM: no sensor algorithm handles '{name}' readings; they are ignored")
             return None
-        algo = factory(self.world, self.particles.n, self.sensor_options)
         self.sensors[name] = algo
         return algo
 
@@ -269,7 +276,7 @@ class FastSLAM:
         self.predict(control)
         table = self.weigh(scan)
         self.last_weights = table
-        fused = fuse_log_weights(table, self.config.fusion, self.config.sensor_weights, self.config.normalize) if table else np.full(self.particles.n, np.nan)
+        fused = fuse_log(table, self.config.fusion, self.config.sensor_weights, self.config.normalize, log_input=True) if table else np.full(self.particles.n, np.nan)
         self.last_fused = fused
         poses = self.particles.poses
         for reading in scan:

@@ -1,7 +1,8 @@
 """The sensor algorithms the FastSLAM filter owns (thesis §6.1, Fig. 6.1, §6.2).
 
-Every algorithm has the same small surface (thesis §6.1: "providing a weight
-estimate given a state estimate, and train its map"):
+Every algorithm keeps the one sensor contract,
+:class:`~msslam_teach.sensing.base.SensorModel` (thesis §6.1: "providing a
+weight estimate given a state estimate, and train its map"):
 
 ``log_weight(reading, poses) -> (P,)``
     log-likelihood of the reading at each particle's pose, NaN where the
@@ -12,56 +13,55 @@ estimate given a state estimate, and train its map"):
     keep particles ``index``: per-particle state is copied by fancy
     indexing, so no two particles ever share a map;
 ``likelihood_grid(reading, grid, heading)`` and ``candidates(...)``
-    optional, for sensors with a map of the whole room (the probability map
-    used to recover a kidnapped robot, App. C.2).
+    for sensors with a map of the whole room (the probability map used to
+    recover a kidnapped robot, App. C.2).
 
 The IR algorithm (:class:`IRLandmarkSensor`) is the Rao-Blackwellized
 landmark filter of :mod:`msslam_teach.slam.landmarks`: it learns as it
 weighs (thesis §6.1.1, "training is done while calculating the weight"), so
 its :meth:`update` does nothing. The joist, light and compass algorithms
-wrap the sensor models of :mod:`msslam_teach.sensing` (a known joist model
-or a learned joist map, a known beacon, an absolute heading); their state
-is not per particle, so :meth:`resample` has nothing to copy.
+are the sensor models of :mod:`msslam_teach.sensing` on a known map (a
+known joist model or a learned joist map, a known beacon, an absolute
+heading), wrapped in :class:`ModelSensor`; their state is not per particle,
+so :meth:`resample` has nothing to copy.
 
-:data:`SENSOR_ALGORITHMS` maps a reading's sensor name to the factory that
-builds its algorithm; the filter creates them lazily, the first time a
-reading of that type arrives (App. C.2, "lazy initialization").
+The algorithms come from the sensor registry
+(:mod:`msslam_teach.sensing.registry`): :func:`make_algorithm` builds a
+sensor's ``slam`` role if it has one, else its ``model`` as a known map.
+This module registers the ``slam`` role of the built-in IR and joist
+sensors (and of the point landmarks of the textbook setting); the filter
+creates each algorithm lazily, the first time a reading of its type arrives
+(App. C.2, "lazy initialization").
 """
 
 from __future__ import annotations
 
-from abc import ABC, abstractmethod
+from abc import abstractmethod
 
 import numpy as np
 
 from msslam_teach.io.types import RangeScan, Reading
+from msslam_teach.sensing.base import SensorModel
+from msslam_teach.sensing.registry import get_sensor, register_sensor
 from msslam_teach.slam.landmarks import LandmarkConfig, LandmarkMaps, points_to_observations
 
 
-class SlamSensor(ABC):
-    """Base of the FastSLAM sensor algorithms (thesis Fig. 6.1, the abstract sensor)."""
+class SlamSensor(SensorModel):
+    """A FastSLAM sensor algorithm (thesis Fig. 6.1, the abstract sensor): the sensor
+    contract (:class:`~msslam_teach.sensing.base.SensorModel`) with the
+    log-likelihood written and, for a learned map, ``update`` and ``resample``."""
 
     name: str = ""
     has_map: bool = False
     """Whether :meth:`likelihood_grid` covers the whole room (known map)."""
 
+    @property
+    def sensor(self) -> str:
+        return self.name
+
     @abstractmethod
     def log_weight(self, reading: Reading, poses: np.ndarray) -> np.ndarray:
         """Per-particle log-likelihood of ``reading`` at ``poses`` (P, 3); NaN = no opinion."""
-
-    def weight(self, reading: Reading, poses: np.ndarray) -> np.ndarray:
-        """``exp`` of :meth:`log_weight` (NaN kept)."""
-        return np.exp(self.log_weight(reading, poses))
-
-    def update(self, reading: Reading, poses: np.ndarray) -> None:
-        """Train the sensor's map from ``reading`` at ``poses`` (nothing by default)."""
-
-    def resample(self, index: np.ndarray) -> None:
-        """Keep particles ``index`` (nothing per particle by default)."""
-
-    def stats(self) -> dict:
-        """What the last step saw, for the recorder and the kidnap detector."""
-        return {}
 
 
 class ModelSensor(SlamSensor):
@@ -277,12 +277,6 @@ class PointLandmarkSensor(IRLandmarkSensor):
 
 
 # -- factories -------------------------------------------------------------------
-def require_beacon(world):
-    """ValueError unless ``world`` has a light beacon (the light algorithm needs one)."""
-    if world.beacon is None:
-        raise ValueError(f"the light sensor needs a beacon, but map {world.name!r} has none (set 'beacon' in the map file, or leave light out of --sensors)")
-
-
 def make_ir(world, particles: int, options: dict) -> SlamSensor:
     return IRLandmarkSensor(particles, options.get("landmarks"), options.get("corner_method", "window"), options.get("corner_options"))
 
@@ -310,30 +304,39 @@ def make_joist(world, particles: int, options: dict) -> SlamSensor:
     return ModelSensor(model, "joist")
 
 
-def make_light(world, particles: int, options: dict) -> SlamSensor:
-    """The light bearing to the known beacon (§5.1.3.3); the map must have a beacon."""
-    from msslam_teach.sensing.light import LightModel
+def make_known_map(name: str, world, options: dict) -> SlamSensor:
+    """A registered sensor's model on a known map, as a FastSLAM algorithm.
 
-    require_beacon(world)
-    return ModelSensor(LightModel.from_world(world, options.get("noise"), **dict(options.get("light") or {})), "light")
-
-
-def make_compass(world, particles: int, options: dict) -> SlamSensor:
-    """The absolute heading of the compass (App. C.2: magnetometer and gyro)."""
-    from msslam_teach.sensing.heading import CompassModel
-
-    return ModelSensor(CompassModel.from_world(world, options.get("noise"), **dict(options.get("compass") or {})), "compass")
+    The model is built by its registered factory with ``options["noise"]``
+    and the overrides ``options[name]`` (e.g. ``options["light"]``), after
+    its ``check(world)`` (the light sensor needs a beacon)."""
+    spec = get_sensor(name)
+    if spec.check is not None:
+        spec.check(world)  # e.g. the light sensor needs a beacon
+    return ModelSensor(spec.build_model(world, options.get("noise"), **dict(options.get(name) or {})), name)
 
 
 def make_landmarks(world, particles: int, options: dict) -> SlamSensor:
     return PointLandmarkSensor(particles, options.get("landmarks"))
 
 
-SENSOR_ALGORITHMS = {
-    "ir": make_ir,
-    "joist": make_joist,
-    "light": make_light,
-    "compass": make_compass,
-    "landmarks": make_landmarks,
-}
-"""Reading sensor name → factory ``(world, particles, options) -> SlamSensor``."""
+def make_algorithm(name: str, world, particles: int, options: dict):
+    """FastSLAM's algorithm for readings of ``name``: the registered ``slam`` role, else the ``model``
+    as a known map; None when the sensor is not registered or has neither."""
+    from msslam_teach.sensing.registry import is_sensor
+
+    if not is_sensor(name):
+        return None
+    spec = get_sensor(name)
+    if spec.kind != "scan":
+        return None
+    if spec.slam is not None:
+        return spec.slam(world, particles, options)
+    if spec.model is not None:
+        return make_known_map(name, world, options)
+    return None
+
+
+register_sensor("ir", slam=make_ir)
+register_sensor("joist", slam=make_joist)
+register_sensor("landmarks", slam=make_landmarks)

@@ -32,19 +32,20 @@ import numpy as np
 
 from msslam_teach.experiments.metrics import converged_index, heading_errors, position_errors
 from msslam_teach.experiments.simulate import simulate_run
-from msslam_teach.io.types import SENSORS, Control
+from msslam_teach.io.types import SCAN_SENSORS, SENSORS, Control
+from msslam_teach import seeds
 from msslam_teach.experiments.light_turn import track_turn
 from msslam_teach.localization.light_turn import cross_covariance, turn_from_scans
 from msslam_teach.localization.motion import MotionNoise, prediction_spread
 from msslam_teach.localization.particles import RESAMPLERS
-from msslam_teach.localization.pf import WEIGHT_SENSORS, make_pf
+from msslam_teach.localization.pf import make_pf
 from msslam_teach.sim.config import NoiseConfig, SimConfig
 from msslam_teach.sim.light_scan import LightScanConfig, default_sources, light_scan
 from msslam_teach.sim.robot import Simulator
 from msslam_teach.viz.plots import MapView, plot_map, plot_particles, plot_paths
 from msslam_teach.world.builtin import load_map
 
-PANEL_SENSORS = WEIGHT_SENSORS
+PANEL_SENSORS = SCAN_SENSORS
 LINESTYLES = ("-", "--", ":", "-.")
 MARKERS = (".", "+", "x", "1", "^")
 
@@ -496,7 +497,7 @@ def cloud_history(seed: int = 0, sensors=SENSORS, particles: int = 100, kidnap=N
     world = load_map(map)
     sim = Simulator(world, SimConfig(sensors=tuple(sensors) + tuple(s for s in ("gyro", "encoder") if s not in sensors), kidnap=kidnap), seed=seed)
     # the filter's generator as simulate_run makes it, so seed k here is seed k of a sweep
-    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0].spawn(1)[0])
+    rng = seeds.stream(seed, "method")
     pf = make_pf(world, world.start, tuple(sensors), rng, particles=particles, **options)
     frames = [{"step": -1, "particles": pf.particles.copy(), "scan": None, "truth": sim.true_pose(), "estimate": pf.estimate()}]
     est, truth = [], []
@@ -812,7 +813,7 @@ def convergence_movie(seed: int = 0, steps: int = 20, particles: int = 100, sens
     rec.subscribe(MapView(world))
     sim = Simulator(world, SimConfig(sensors=tuple(sensors) + tuple(s for s in ("gyro", "encoder") if s not in sensors)), seed=seed)
     # the filter's generator as simulate_run makes it, so seed k here is seed k of a sweep
-    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0].spawn(1)[0])
+    rng = seeds.stream(seed, "method")
     pf = make_pf(world, world.start, tuple(sensors), rng, recorder=rec, particles=particles, unknown_start=True)
     rec.add("particles", pf.particles.poses)
     rec.step()  # the first frame: the particles spread over the free space

@@ -222,7 +222,8 @@ def run_slam(sensors=SLAM_SENSORS, seed: int = 0, particles: int = 100, fusion: 
     """
     from msslam_teach.localization.motion import MotionNoise
     from msslam_teach.sim.config import NoiseConfig
-    from msslam_teach.slam.experiments import SlamExperiment, run_experiment
+    from msslam_teach.experiments.slam_runs import run_slam as run_experiment
+    from msslam_teach.slam.experiments import SlamExperiment
     from msslam_teach.slam.landmarks import LandmarkConfig
 
     sensors = _sensor_tuple(sensors)
@@ -289,7 +290,7 @@ def flow(config=None) -> tuple:
         ("robot", "robot scans all sensors (z)", "RobotSource.scan -> Scan"),
         ("core", "predict every particle from the control + noise (Alg. 9)", "FastSLAM.predict"),
         ("sensor", "each sensor with a reading: one log-weight per particle, NaN = no opinion", "SlamSensor.log_weight (created lazily)"),
-        ("core", f"fuse the weights with the central weight table ({cfg.fusion} rule)", "fuse_log_weights"),
+        ("core", f"fuse the weights with the central weight table ({cfg.fusion} rule)", "fuse_log"),
         ("sensor", "each sensor trains its map", "SlamSensor.update"),
         ("core", "weight filter between resamplings (eq. 5.4)", "filter_weights"),
     ]
@@ -688,7 +689,7 @@ def plot_fusion(weights: dict, rule: str = "sum", sensor_weights: dict | None = 
     weights : dict of str -> (P,) array
         Linear likelihoods per sensor, NaN for no opinion.
     rule, sensor_weights, normalize
-        As for :func:`msslam_teach.slam.fusion.fuse_weights`.
+        As for :func:`msslam_teach.localization.fusion.fuse`.
 
     Returns
     -------
@@ -696,7 +697,7 @@ def plot_fusion(weights: dict, rule: str = "sum", sensor_weights: dict | None = 
         The axes and the fused weights, scaled to sum to 1 over the
         particles that have any opinion.
     """
-    from msslam_teach.slam.fusion import fuse_weights
+    from msslam_teach.localization.fusion import fuse as fuse_weights
 
     ax = _axes(ax, (7, 3))
     fused = fuse_weights(weights, rule, sensor_weights, normalize)
@@ -1460,7 +1461,7 @@ class _FusionArtists:
         self.normalize = None
 
     def set(self, rule: str, sensor_weights: dict | None, normalize: str):
-        from msslam_teach.slam.fusion import fuse_weights
+        from msslam_teach.localization.fusion import fuse as fuse_weights
 
         fused = fuse_weights(self.weights, rule, sensor_weights, normalize)
         top_bar = 0.0
@@ -1602,7 +1603,7 @@ class SlamPanel(_Panel):
     def __init__(self, sensors=SLAM_SENSORS, fusion="product", ir_weight=1.0, joist_weight=1.0, light_weight=1.0, ir_sigma=1.0,
                  encoder_sigma=1.0, particles=100, seed=0):
         w = _widgets()
-        from msslam_teach.slam.fusion import RULES
+        from msslam_teach.localization.fusion import RULES
 
         sensors = _sensor_tuple(sensors)
         if fusion not in RULES:
@@ -1670,7 +1671,7 @@ class FusionPanel(_Panel):
 
     def __init__(self, fusion="sum", ir_weight=1.0, joist_weight=1.0, light_weight=1.0, normalize="max"):
         w = _widgets()
-        from msslam_teach.slam.fusion import NORMALIZE, RULES
+        from msslam_teach.localization.fusion import NORMALIZE, RULES
 
         s = _slider_style()
         c = {"fusion": w.Dropdown(options=list(RULES), value=fusion, description="fusion rule", style=s["style"]),
@@ -2028,7 +2029,7 @@ def fusion_frame(fusion: str = "sum", normalize: str = "max", light_weight: floa
 
 def fusion_twin():
     """The twin of :func:`fusion_panel`: the four rules × both normalizations × light weight 0, 1, 3 (24 frames)."""
-    from msslam_teach.slam.fusion import NORMALIZE, RULES
+    from msslam_teach.localization.fusion import NORMALIZE, RULES
     from msslam_teach.viz.twin import Twin, select, slider
 
     return Twin(
