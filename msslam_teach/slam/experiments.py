@@ -16,7 +16,7 @@ on seed 7 see the same IR noise and the same odometry.
 Defaults: 100 particles, the §3.3 noise, the weighted-mean estimate
 (``estimate="kmeans"`` for the thesis' k-means rule), resampling every
 step; fusion by the product rule (proper Bayes, see
-:mod:`msslam_teach.slam.fusion`); pass ``fusion="sum"`` for the thesis'
+:mod:`msslam_teach.localization.fusion`); pass ``fusion="sum"`` for the thesis'
 sum.
 """
 
