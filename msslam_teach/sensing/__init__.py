@@ -53,6 +53,9 @@ register_sensor("gyro", model=GyroHeadingModel, kind="control")
 register_sensor("encoder", model=EncoderRingModel, kind="control")
 _registry._mark_builtin("ir", "joist", "light", "compass", "gyro", "encoder")
 
+# the magnetometer (book chapter "Adding a sensor") registers its three roles in its own module
+from msslam_teach.sensing import magnetic as _magnetic  # noqa: E402, F401
+
 
 def models_for(world, sensors, noise=None, **options) -> dict:
     """``{name: model}`` for the named sensors, each built by its registered model factory.

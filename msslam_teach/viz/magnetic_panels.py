@@ -253,7 +253,7 @@ def learned_map_frames(magnetic: bool = True, sigma: float = 1.0, seed: int = 0,
     out = []
     for step in range(every, len(run["errors"]) + 1, every):
         f.show_step(step)
-        out.append(encode_frame(f.canvas, describe_learned(run, other, step)))
+        out.append(encode_frame(f.canvas, describe_learned(run, other, step), colors=64))
     return out
 
 
