@@ -158,3 +158,109 @@ def test_estimates():
     assert est[2] == pytest.approx(3 * np.pi / 4)  # circular mean of -pi and pi/2
     with pytest.raises(ValueError, match="no cell with a positive value"):
         argmax_estimate(np.zeros(grid.shape), grid)
+
+
+# -- the three filters fuse identically ---------------------------------------------------
+class _Fixed:
+    """A sensor model giving fixed likelihoods, one per particle or per cell of a 10 x 10 grid."""
+
+    def __new__(cls, name, values):
+        from msslam_teach.sensing import SensorModel
+
+        class Fixed(SensorModel):
+            sensor, needs_heading = name, False
+
+            def __init__(self):
+                self.values = np.asarray(values, dtype=float)
+
+            def weight(self, reading, poses):
+                assert len(poses) == self.values.size
+                return self.values.copy()
+
+            def likelihood_grid(self, reading, grid, heading=None):
+                return self.values.reshape(grid.shape)
+
+        return Fixed()
+
+
+@pytest.fixture
+def fixed_sensors():
+    from msslam_teach.sensing import register_sensor, unregister_sensor
+
+    rng = np.random.default_rng(7)
+    a = rng.uniform(0.01, 1.0, 100)
+    b = rng.uniform(0.01, 1.0, 100)
+    b[:10] = np.nan  # b abstains on ten particles (cells) ...
+    a[0] = np.nan  # ... and on the first, a too: no sensor has an opinion there
+    values = {"fz_a": a, "fz_b": b}
+    for name, v in values.items():
+        register_sensor(name, model=lambda world, noise=None, _n=name, _v=v: _Fixed(_n, _v))
+    yield values
+    for name in values:
+        unregister_sensor(name)
+
+
+@pytest.mark.parametrize("rule", RULES)
+def test_the_three_filters_fuse_identically(rule, fixed_sensors):
+    """Same per-sensor likelihoods into the grid filter, the particle filter and FastSLAM: the same fused values out.
+
+    Each filter runs one real step on a scan of two sensors whose likelihoods
+    are fixed (100 particles; the grid has 100 cells of 10 in), with a
+    non-unit weight table. The particle filter's and FastSLAM's fused
+    log-likelihoods are the module's, bit for bit (FastSLAM gets
+    log-likelihoods from its sensors, the particle filter likelihoods: the
+    product is the same bits, the other rules agree to rounding); the grid's
+    fused map is the module's with its NaN policy. From a flat start all
+    three give the same normalized weights, "no opinion" counting as a
+    likelihood of 1 everywhere.
+    """
+    from msslam_teach.io.types import Control, Reading, Scan
+    from msslam_teach.localization.grid import GridConfig, GridLocalizer
+    from msslam_teach.localization.particles import ResamplingPolicy
+    from msslam_teach.localization.pf import ParticleFilter, PFConfig
+    from msslam_teach.slam.fastslam import FastSLAM, FastSLAMConfig
+
+    world = builtin_map("default")
+    start = np.array([50.0, 50.0, 0.0])
+    table = {"fz_a": 2.0, "fz_b": 0.5}
+    per = dict(fixed_sensors)
+    scan = Scan([Reading("fz_a", 0.0, None), Reading("fz_b", 0.0, None)])
+    never = ResamplingPolicy(mode="interval", interval=10_000)
+    lin = fuse(per, rule, table)
+    log = fuse_log(per, rule, table)
+    # grid filter (memoryless, so its belief is this step's fused map)
+    models = {n: _Fixed(n, v) for n, v in per.items()}
+    grid = GridLocalizer(world, start, tuple(per), GridConfig(cell=10.0, fusion=rule, weights=table, memory=False), models=models)
+    grid.step(Control(0.0, 0.0), scan)
+    if rule == "product":
+        filled = np.where(np.isnan(log), 0.0, log)
+        np.testing.assert_array_equal(grid.last_fused.ravel(), np.exp(filled - filled.max()))
+    else:
+        np.testing.assert_array_equal(grid.last_fused.ravel(), np.where(np.isnan(lin), 1.0, lin))
+    # particle filter
+    pf = ParticleFilter(world, models, start, PFConfig(particles=100, fusion=rule, sensor_weights=table, resampling=never, kidnap=None),
+                        np.random.default_rng(1))
+    pf.step(Control(0.0, 0.0), scan)
+    np.testing.assert_array_equal(pf._log_likelihood(pf.last["likelihoods"]), log)
+    # FastSLAM, its sensors giving log-likelihoods (a SensorModel is a FastSLAM algorithm as it is)
+    slam = FastSLAM(world, start, FastSLAMConfig(particles=100, fusion=rule, sensor_weights=table, normalize="none", resampling=never),
+                    sensors=tuple(per), rng=2, algorithms={n: (lambda w, p, o, _m=m: _m) for n, m in models.items()})
+    slam.step(Control(0.0, 0.0), scan)
+    slam_expected = fuse_log({n: np.log(v) for n, v in per.items()}, rule, table, log_input=True)
+    np.testing.assert_array_equal(slam.last_fused, slam_expected)
+    if rule == "product":
+        np.testing.assert_array_equal(slam.last_fused, log)
+    else:
+        np.testing.assert_allclose(slam.last_fused, log, rtol=1e-13, equal_nan=True)
+    assert np.isnan(log[0]) and np.isfinite(log[1:]).all()
+    # the same normalized weights from a flat start
+    w_grid = grid.belief.ravel()
+    for w in (pf.particles.weights(), slam.particles.weights()):
+        np.testing.assert_allclose(w / w.sum(), w_grid, rtol=1e-12)
+
+
+def test_fastslam_normalizes_by_the_module():
+    w = {"ir": np.log(np.array([0.2, 0.4, np.nan])), "joist": np.log(np.array([0.5, 1.0, 0.25]))}
+    out = fuse_log(w, "sum", normalize="max", log_input=True)
+    np.testing.assert_allclose(np.exp(out), [0.5 + 0.5, 1.0 + 1.0, 0.25])
+    assert fuse_log(w, "product", normalize="max", log_input=True) == pytest.approx(fuse_log(w, "product", log_input=True))
