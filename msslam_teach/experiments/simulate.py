@@ -37,9 +37,12 @@ def parse_sensors(spec) -> tuple:
         names = [s.strip() for s in spec.split(",")]
         if "" in names:
             raise ValueError(f"--sensors {spec!r}: an empty name between commas; expected a comma list such as ir,joist,light")
+    from msslam_teach.sensing.registry import is_sensor, sensor_names
+
     for s in names:
-        if s not in SENSORS:
-            raise ValueError(f"unknown sensor {s!r} in --sensors; expected a comma list of {', '.join(SENSORS)}, or none / all")
+        if s not in SENSORS and not is_sensor(s):  # a sensor a plugin registered (msslam_teach.sensing.registry)
+            known = SENSORS + tuple(n for n in sensor_names() if n not in SENSORS)
+            raise ValueError(f"unknown sensor {s!r} in --sensors; expected a comma list of {', '.join(known)}, or none / all")
     if len(set(names)) != len(names):
         raise ValueError(f"--sensors lists a sensor twice: {','.join(names)}")
     return tuple(names)
