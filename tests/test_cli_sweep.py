@@ -87,7 +87,7 @@ def test_the_seed_cap_is_checked_in_one_place_before_any_list_is_built():
 
 
 def test_the_library_tables_refuse_an_absurd_count_at_once():
-    from msslam_teach.slam.experiments import kidnap_trials, table
+    from msslam_teach.experiments.slam_runs import kidnap_trials, table
 
     with pytest.raises(UserError, match="10,000"):
         table("6.1", 10**9, executor="serial")

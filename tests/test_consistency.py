@@ -120,11 +120,12 @@ def test_bad_input_is_refused():
 def test_the_tasks_run_the_tables_runs():
     """The FastSLAM task is Table 6.1's run of the same sensors and seed; the particle filter's is SimulationTask's."""
     from msslam_teach.experiments.simulate import SimulationTask
-    from msslam_teach.slam.experiments import SlamTask, get_table
+    from msslam_teach.experiments.runner import ExperimentTask
+    from msslam_teach.slam.experiments import get_table
 
     distance = next(e for e in get_table("6.1") if e.name == "distance")
     slam = CloudNeesTask("slam", distance.sensors)(4)
-    assert slam["mse"] == SlamTask(distance)(4)["mse"]
+    assert slam["mse"] == ExperimentTask(distance)(4)["mse"]
     pf = CloudNeesTask("pf", ("ir", "joist", "light"))(4)
     assert pf["mse"] == SimulationTask(sensors=("ir", "joist", "light"), method="pf")(4)["mse"]
     for r in (slam, pf):

@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from msslam_teach.learning.experiments import run_experiment
+from msslam_teach.experiments import run_experiment
 
 
 @pytest.mark.parametrize("encoding, epochs", [("bin", 60), ("binary", 150)])

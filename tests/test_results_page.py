@@ -316,7 +316,8 @@ def test_recovery_and_learned_map_tables():
 
 def test_rerun_designs_on_one_seed_are_paired_and_match_the_library_run():
     from msslam_teach.learning import TrainConfig
-    from msslam_teach.slam.training import RerunDesign, compare_rerun_designs, train_joist_map_from_slam
+    from msslam_teach.experiments.slam_runs import compare_rerun_designs
+    from msslam_teach.slam.training import RerunDesign, train_joist_map_from_slam
 
     designs = (RerunDesign("mixture", 0.25), RerunDesign("gaussian", 0.05, 0.5))
     out = compare_rerun_designs(seeds=[101], designs=designs, drives=("new", "same"), executor="serial", max_epochs=3, samples=300, particles=30)

@@ -4,7 +4,8 @@ import numpy as np
 import pytest
 
 from msslam_teach.experiments.simulate import simulate_run
-from msslam_teach.slam.experiments import FIGURES, KIDNAP, run_experiment
+from msslam_teach.experiments import run_experiment
+from msslam_teach.slam.experiments import FIGURES, KIDNAP
 from msslam_teach.localization.kidnap import FeatureMissConfig
 from msslam_teach.slam.robustness import failure_metrics, kidnap_outcome
 
@@ -98,7 +99,7 @@ def test_kidnap_config_is_validated():
 
 
 def test_failure_sweep_compares_the_configurations_at_each_failure_step():
-    from msslam_teach.slam.experiments import failure_sweep
+    from msslam_teach.experiments.slam_runs import failure_sweep
 
     out = failure_sweep(fail_steps=(24,), seeds=[0, 1], executor="serial", particles=50)
     row = out[24]

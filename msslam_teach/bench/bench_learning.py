@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import time
 
-from msslam_teach.learning.experiments import run_experiment
+from msslam_teach.experiments.runner import run_experiment
 
 
 def run(quick: bool = False) -> dict:

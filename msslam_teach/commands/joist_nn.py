@@ -94,7 +94,9 @@ def _baseline_lines(base: dict) -> dict:
 def run(args) -> int:
     from msslam_teach.commands._common import show_progress
     from msslam_teach.errors import UserError, user_input
-    from msslam_teach.learning.experiments import JoistExperiment, get_experiment, run_experiment, sweep
+    from msslam_teach.experiments.runner import ExperimentTask, run_experiment
+    from msslam_teach.experiments.sweep import sweep
+    from msslam_teach.learning.experiments import ACCURACIES, DECISION_METRIC, JoistExperiment, get_experiment
 
     overrides = {field: getattr(args, opt) for opt, field in _FIELDS.items() if getattr(args, opt) is not None}
     keys = {field: ("--" + opt.replace("_", "-"), overrides[field]) for opt, field in _FIELDS.items() if field in overrides}
@@ -118,10 +120,18 @@ def run(args) -> int:
     config["patience"] = exp.stop_patience
     config.pop("note")
     if args.seeds is not None:
-        result = sweep(exp, seeds=range(seed, seed + args.seeds), progress=progress)
-        out = {"config": config, "seeds": result["seeds"], "decision_metric": result["decision_metric"], "stats": result["stats"], "baseline": result["baseline"], "rows": result["rows"]}
+        # the library's one sweep over the one runner (serial: the network trains on every core already)
+        result = sweep(ExperimentTask(exp), range(seed, seed + args.seeds), executor="serial", progress=progress, label=f"Fig. {exp.figure}")
+        span = lambda s: {"mean": s["mean"], "min": s["min"], "max": s["max"]}  # noqa: E731
+        stats = {k: span(result.summary[f"accuracy_{k}"]) for k in ACCURACIES if f"accuracy_{k}" in result.summary}
+        stats.update({k: span(result.summary[k]) for k in ("epochs", "train_seconds")})
+        baseline = {k: result.summary[f"baseline_{k}"]["mean"] for k in ("grid", "balanced")}
+        rows = [{"seed": r["seed"], "accuracy": {k: r.get(f"accuracy_{k}") for k in ACCURACIES}, "baseline": {k: r[f"baseline_{k}"] for k in ("grid", "balanced")},
+                 "epochs": r["epochs"], "best_epoch": r["best_epoch"], "stopped_early": bool(r["stopped_early"]), "train_seconds": r["train_seconds"]}
+                for r in result.rows]
+        out = {"config": config, "seeds": list(result.seeds), "decision_metric": DECISION_METRIC, "stats": stats, "baseline": baseline, "rows": rows}
         if not args.json:
-            out = {"config": config, "decides": _DECIDES, **{_label(k): f"{v['mean']:.4f} [{v['min']:.4f}, {v['max']:.4f}] (mean [min, max])" for k, v in result["stats"].items()}, **_baseline_lines(result["baseline"])}
+            out = {"config": config, "decides": _DECIDES, **{_label(k): f"{v['mean']:.4f} [{v['min']:.4f}, {v['max']:.4f}] (mean [min, max])" for k, v in stats.items()}, **_baseline_lines(baseline)}
         emit(out, args.json, title=f"joist network, {exp.encoding} encoding, {args.seeds} seeds ({seed} to {seed + args.seeds - 1})")
         return 0
     run_ = run_experiment(exp, seed=seed, progress=progress)

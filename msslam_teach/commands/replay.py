@@ -34,8 +34,7 @@ def replay_log(path, method: str, sensors=None):
     UserError
         For a log that cannot be read, or sensors the log has no readings of.
     """
-    import numpy as np
-
+    from msslam_teach import seeds
     from msslam_teach.commands._common import sensors_value
     from msslam_teach.errors import UserError, user_input
     from msslam_teach.experiments.methods import get_method
@@ -60,7 +59,7 @@ def replay_log(path, method: str, sensors=None):
             raise UserError(f"the log has no {', '.join(missing)} readings; it has readings of {', '.join(recorded) or 'no sensor'}",
                             "--sensors", ",".join(sensors))
     seed = int(header.get("seed", 0) or 0)
-    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0].spawn(1)[0])
+    rng = seeds.stream(seed, "method")
     with user_input("--method", method):
         algo = get_method(method)(world, world.start.copy(), sensors=sensors, rng=rng)
     return run_method(algo, source), header, sensors

@@ -88,14 +88,15 @@ def slam_run(map="default", sensors=("ir", "joist", "light"), seed=0, particles=
              failures=None, kidnap_step=None, resampling=None, exact_sensors=False, say=note):
     """Run FastSLAM once with command-line settings; returns ``(SlamRun, config dict)``."""
     from msslam_teach.commands._common import setup_run
-    from msslam_teach.slam.experiments import DEFAULT_FUSION, SlamExperiment, run_experiment
+    from msslam_teach.experiments.slam_runs import run_slam
+    from msslam_teach.slam.experiments import DEFAULT_FUSION, SlamExperiment
 
     setup = setup_run(map, sensors, failures, kidnap_step, "slam", exact_sensors=exact_sensors)
     for text in setup.notes:
         say(text)
     extra = check_slam_options(particles, fusion, estimate, resampling, association)
     exp = SlamExperiment("cli", "command line", setup.sensors, failures=setup.failures, kidnap=setup.kidnap)
-    run = run_experiment(exp, seed, particles, fusion or DEFAULT_FUSION, setup.world, **extra)
+    run = run_slam(exp, seed, particles, fusion or DEFAULT_FUSION, setup.world, **extra)
     config = {"command": "slam", "map": setup.map, **setup.config(), "seed": seed, "particles": particles,
               "fusion": fusion or DEFAULT_FUSION, "estimate": estimate, "association": association, "resampling": resampling or "every"}
     return run, config

@@ -46,7 +46,8 @@ def run(args) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
     from msslam_teach.commands._common import map_value, show_progress
-    from msslam_teach.slam.experiments import DEFAULT_FUSION, kidnap_trials, table
+    from msslam_teach.experiments.slam_runs import kidnap_trials, table
+    from msslam_teach.slam.experiments import DEFAULT_FUSION
 
     from msslam_teach.commands._common import note
     from msslam_teach.errors import user_input

@@ -200,7 +200,8 @@ class CloudNeesTask:
     def __call__(self, seed: int) -> dict:
         rec = CloudRecorder()
         if self.method == "slam":
-            from msslam_teach.slam.experiments import SlamExperiment, run_experiment
+            from msslam_teach.experiments.runner import run_experiment
+            from msslam_teach.slam.experiments import SlamExperiment
 
             exp = SlamExperiment("nees", "NEES", tuple(self.sensors), failures=dict(self.failures))
             run = run_experiment(exp, int(seed), map=self.map, recorder=rec, **dict(self.options)).result

@@ -6,7 +6,7 @@ seeds, on one process pool: Tables 6.1, C.1 and C.2
 Ch. 4 (:mod:`msslam_teach.learning.experiments`), the unknown start and the
 kidnapped robot (:mod:`msslam_teach.experiments.recovery`,
 :func:`msslam_teach.slam.experiments.kidnap_trials`) and Fig. 6.13
-(:func:`msslam_teach.slam.training.compare_rerun_designs`). The ``*_table``
+(:func:`msslam_teach.experiments.slam_runs.compare_rerun_designs`). The ``*_table``
 functions set each result beside the thesis' own
 (:mod:`msslam_teach.experiments.thesis_values`) as ``(header, rows)``, and
 :func:`html_table` renders them.
@@ -266,7 +266,7 @@ NOT_LEARNED_MARGIN = 0.05
 
 @dataclass(frozen=True)
 class JoistAccuracyTask:
-    """Picklable ``seed -> accuracies`` of one Ch. 4 experiment (:func:`~msslam_teach.learning.experiments.run_experiment`).
+    """Picklable ``seed -> accuracies`` of one Ch. 4 experiment (:func:`~msslam_teach.experiments.runner.run_experiment`).
 
     Returns ``balanced``, ``grid``, ``covered`` and, for path data,
     ``crossings`` and ``crossings_constant`` (what the constant "no joist"
@@ -277,7 +277,8 @@ class JoistAccuracyTask:
     figure: str
 
     def __call__(self, seed: int) -> dict:
-        from msslam_teach.learning.experiments import run_experiment, sign_accuracy
+        from msslam_teach.experiments.runner import run_experiment
+        from msslam_teach.learning.experiments import sign_accuracy
 
         t0 = time.process_time()
         run = run_experiment(self.figure, seed=int(seed))
@@ -412,7 +413,7 @@ DRIVE_LABELS = {"same": "the same drive again (the thesis' rerun)", "new": "a se
 
 
 def learned_map_table(comparison: dict):
-    """Fig. 6.13 beside the thesis' words: ``(header, rows)`` from :func:`~msslam_teach.slam.training.compare_rerun_designs`.
+    """Fig. 6.13 beside the thesis' words: ``(header, rows)`` from :func:`~msslam_teach.experiments.slam_runs.compare_rerun_designs`.
 
     One row per drive: IR only, IR with the learned map (the library's
     default design), their paired difference and the seeds where the map
@@ -453,7 +454,8 @@ def thesis_rules_rows(seeds=20, rows=None, executor=None) -> dict:
     Returns ``{row: {"summary": {metric: summary}, "values": {metric: [...]}}}`` for ``mse`` and ``max_error``.
     """
     from msslam_teach.experiments.sweep import sweep
-    from msslam_teach.slam.experiments import SlamTask, get_table
+    from msslam_teach.experiments.runner import ExperimentTask
+    from msslam_teach.slam.experiments import get_table
 
     by_name = {e.name: e for e in get_table("6.1")}
     rows = list(by_name) if rows is None else list(rows)
@@ -462,7 +464,7 @@ def thesis_rules_rows(seeds=20, rows=None, executor=None) -> dict:
     for name in rows:
         if name not in by_name:
             raise ValueError(f"Table 6.1 has no row {name!r}; expected one of {', '.join(by_name)}")
-        res = sweep(SlamTask(by_name[name], fusion=THESIS_RULES["fusion"], options={"estimate": THESIS_RULES["estimate"]}), seed_list,
+        res = sweep(ExperimentTask(by_name[name], {"fusion": THESIS_RULES["fusion"], "estimate": THESIS_RULES["estimate"]}), seed_list,
                     executor=executor, metrics=["mse", "max_error"])
         out[name] = {"summary": res.summary, "values": {m: res.values(m).tolist() for m in ("mse", "max_error")}}
     return out
@@ -545,7 +547,7 @@ def compute(seeds: int = 20, joist_seeds: int = 1, learned_seeds: int = 1, execu
         (:class:`DriftTask` over the steps after the C.2 failure),
         ``slam_kidnap``, ``unknown_start``, ``pf_kidnap``, ``joist``
         (figure -> summary), ``learned_map``
-        (:func:`~msslam_teach.slam.training.compare_rerun_designs`),
+        (:func:`~msslam_teach.experiments.slam_runs.compare_rerun_designs`),
         ``seconds`` (when each part was done, from the start, and
         ``total``) and ``config``.
     """
@@ -553,9 +555,10 @@ def compute(seeds: int = 20, joist_seeds: int = 1, learned_seeds: int = 1, execu
 
     from msslam_teach.experiments.recovery import kidnap_trials, unknown_start_trials
     from msslam_teach.experiments.sweep import sweep
-    from msslam_teach.slam.experiments import FAIL_STEP, table
-    from msslam_teach.slam.experiments import kidnap_trials as slam_kidnap_trials
-    from msslam_teach.slam.training import RerunDesign, compare_rerun_designs
+    from msslam_teach.experiments.slam_runs import compare_rerun_designs, table
+    from msslam_teach.slam.experiments import FAIL_STEP
+    from msslam_teach.experiments.slam_runs import kidnap_trials as slam_kidnap_trials
+    from msslam_teach.slam.training import RerunDesign
 
     for name, value in (("seeds", seeds), ("joist_seeds", joist_seeds), ("learned_seeds", learned_seeds), ("workers", workers)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:

@@ -8,10 +8,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
-
+from msslam_teach import seeds
 from msslam_teach.experiments.methods import get_method
-from msslam_teach.experiments.runner import RunResult, run
+from msslam_teach.io.loop import RunResult, run
 from msslam_teach.io.log import LogWriter
 from msslam_teach.io.types import SENSORS
 from msslam_teach.sim.config import NoiseConfig, SimConfig
@@ -85,7 +84,7 @@ def prepare_run(map="default", sensors=("ir", "joist", "light"), seed=0, method=
     sensors = parse_sensors(sensors)
     config = SimConfig(sensors=simulation_sensors(sensors), noise=noise or NoiseConfig(), failures=failures or {}, kidnap=kidnap)
     sim = Simulator(world, config, seed=seed)
-    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0].spawn(1)[0])
+    rng = seeds.stream(seed, "method")
     algo = get_method(method)(world, world.start.copy(), sensors=sensors, rng=rng, **(method_options or {}))
     return PreparedRun(world, sensors, config, sim, algo, int(seed))
 

@@ -11,6 +11,14 @@ per-seed rows, and a tqdm bar on standard error counts the finished seeds.
 The number of seeds one sweep may run is capped at :data:`MAX_SEEDS`,
 checked here by :func:`check_seed_count` for the library and the command
 line alike.
+
+This is the library's one sweep: every many-seed figure (the PF and SLAM
+tables, the joist-learning seeds, the kidnap trials) is ``sweep(task,
+seeds)`` over a picklable ``seed -> metrics`` task, usually
+:class:`~msslam_teach.experiments.runner.ExperimentTask` around a named
+experiment. The statistics (:func:`summarize`, :func:`paired_difference`,
+:class:`SweepResult`) live in :mod:`msslam_teach.stats`, below the filters,
+and are named here too.
 """
 
 from __future__ import annotations
@@ -19,11 +27,10 @@ import itertools
 import os
 from collections import deque
 from concurrent.futures import Executor, ProcessPoolExecutor
-from dataclasses import dataclass, field
-
 import numpy as np
 
 from msslam_teach.errors import UserError
+from msslam_teach.stats import SweepResult, paired_difference, summarize
 
 MAX_SEEDS = 10_000
 """The most seeds one sweep runs. Table 6.1 takes about 5 s of CPU per seed
@@ -72,78 +79,6 @@ def seed_list(seeds, first: int = 0, option: str = "--seeds") -> list:
             raise UserError("every seed must be a whole number >= 0", option, repr(s))
         out.append(int(s))
     return out
-
-
-def summarize(values, confidence: float = 0.95) -> dict:
-    """Mean, median, standard deviation and a t-interval for the mean.
-
-    Parameters
-    ----------
-    values : sequence of float
-    confidence : float
-        Coverage of the interval, 0.95 by default.
-
-    Returns
-    -------
-    dict
-        ``n, mean, median, std, ci_low, ci_high, min, max``. With one value
-        the interval is that value.
-    """
-    x = np.asarray(values, dtype=float)
-    if x.size == 0:
-        raise ValueError("cannot summarize an empty list of values")
-    if not np.all(np.isfinite(x)):
-        raise ValueError(f"values must be finite, got {x[~np.isfinite(x)][:3].tolist()}")
-    mean = float(x.mean())
-    if x.size > 1:
-        from scipy import stats  # imported here: SciPy's statistics take a second to import
-
-        sem = float(x.std(ddof=1) / np.sqrt(x.size))
-        half = float(stats.t.ppf(0.5 + confidence / 2, x.size - 1) * sem)
-        std = float(x.std(ddof=1))
-    else:
-        half, std = 0.0, 0.0
-    return {
-        "n": int(x.size),
-        "mean": mean,
-        "median": float(np.median(x)),
-        "std": std,
-        "ci_low": mean - half,
-        "ci_high": mean + half,
-        "min": float(x.min()),
-        "max": float(x.max()),
-    }
-
-
-def paired_difference(a, b, confidence: float = 0.95) -> dict:
-    """Summary of ``a - b`` over paired runs (same seeds), with a t-interval."""
-    a = np.asarray(a, dtype=float)
-    b = np.asarray(b, dtype=float)
-    if a.shape != b.shape:
-        raise ValueError(f"paired samples differ in length: {a.size} vs {b.size}")
-    out = summarize(a - b, confidence)
-    if a.size > 1 and np.any(a != b):
-        from scipy import stats
-
-        out["p_value"] = float(stats.ttest_rel(a, b).pvalue)
-    else:
-        out["p_value"] = 1.0
-    return out
-
-
-@dataclass
-class SweepResult:
-    """Per-seed rows and a summary of each numeric metric."""
-
-    seeds: list
-    rows: list
-    summary: dict = field(default_factory=dict)
-
-    def values(self, metric: str) -> np.ndarray:
-        return np.asarray([row[metric] for row in self.rows], dtype=float)
-
-    def to_dict(self) -> dict:
-        return {"seeds": list(self.seeds), "rows": self.rows, "summary": self.summary}
 
 
 def default_executor(max_workers: int | None = None) -> Executor:

@@ -18,7 +18,7 @@ from msslam_teach.learning.encodings import (
     estimate_joist_angle,
     make_encoding,
 )
-from msslam_teach.learning.experiments import EXPERIMENTS, JoistExperiment, JoistRun, run_experiment, sweep
+from msslam_teach.learning.experiments import EXPERIMENTS, JoistExperiment, JoistRun, run_joist
 from msslam_teach.learning.learned_map import LearnedJoistMap, fit_joist_map, grid_centres
 from msslam_teach.learning.network import JoistNet, TrainConfig, TrainResult, train_network
 
@@ -43,9 +43,8 @@ __all__ = [
     "lawnmower_path",
     "make_samples",
     "path_samples",
-    "run_experiment",
+    "run_joist",
     "split_indices",
-    "sweep",
     "train_network",
     "uniform_samples",
 ]

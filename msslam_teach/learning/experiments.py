@@ -1,8 +1,10 @@
 """Named experiments, one per figure of thesis Ch. 4 (Figs. 4.5–4.23).
 
 Each :class:`JoistExperiment` says which encoding learns which map from
-which data; :func:`run_experiment` draws the data, trains the network and
-scores the learned map against the true one (Alg. 3) by sign agreement:
+which data; :func:`run_joist` draws the data, trains the network and
+scores the learned map against the true one (Alg. 3) by sign agreement
+(run it by name with :func:`msslam_teach.experiments.run_experiment`,
+``run_experiment("4.7", seed=0)``, the runner every experiment shares):
 
 * ``grid`` — plain sign agreement over every 1-in cell of the room;
 * ``balanced`` — the mean of the accuracy on joist cells and on no-joist
@@ -20,8 +22,10 @@ little, while any constant map has a balanced accuracy of exactly 50%.
 :attr:`JoistRun.baseline` and every summary report both figures of the best
 constant map beside the network's.
 
-Every figure has a default seed; :func:`sweep` runs a list of seeds and
-reports mean, minimum and maximum.
+Every figure has a default seed. Over many seeds, use the library's one
+sweep: ``sweep(ExperimentTask("4.7"), range(5))``
+(:mod:`msslam_teach.experiments.sweep`), which summarizes
+:attr:`JoistRun.metrics`.
 """
 
 from __future__ import annotations
@@ -31,6 +35,7 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 from scipy.spatial import cKDTree
 
+from msslam_teach import checks
 from msslam_teach.learning.data import PATH_KINDS, JoistSamples, make_samples
 from msslam_teach.learning.encodings import ENCODINGS, estimate_joist_angle, make_encoding
 from msslam_teach.learning.learned_map import LearnedJoistMap, fit_joist_map, grid_centres
@@ -99,24 +104,16 @@ class JoistExperiment:
     note: str = ""
 
     def __post_init__(self):
-        if self.encoding not in ENCODINGS:
-            raise ValueError(f"experiment.encoding must be one of {', '.join(ENCODINGS)}, got {self.encoding!r}")
+        checks.one_of("experiment.encoding", self.encoding, ENCODINGS)
         if self.map not in BUILTIN_MAPS and not str(self.map).endswith(".json"):
             raise ValueError(f"experiment.map must be one of {', '.join(BUILTIN_MAPS)} or a .json map file, got {self.map!r}")
-        if self.data not in ("random", "path"):
-            raise ValueError(f"experiment.data must be random or path, got {self.data!r}")
-        if self.path not in PATH_KINDS:
-            raise ValueError(f"experiment.path must be one of {', '.join(PATH_KINDS)}, got {self.path!r}")
-        if self.angle not in ("given", "estimate"):
-            raise ValueError(f"experiment.angle must be given or estimate, got {self.angle!r}")
-        if self.optimizer not in OPTIMIZERS:
-            raise ValueError(f"experiment.optimizer must be one of {', '.join(OPTIMIZERS)}, got {self.optimizer!r}")
-        if isinstance(self.samples, bool) or not isinstance(self.samples, (int, np.integer)) or self.samples < 3:
-            raise ValueError(f"experiment.samples must be a whole number >= 3 (training, validation and test each need one), got {self.samples!r}")
+        checks.one_of("experiment.data", self.data, ("random", "path"))
+        checks.one_of("experiment.path", self.path, PATH_KINDS)
+        checks.one_of("experiment.angle", self.angle, ("given", "estimate"))
+        checks.one_of("experiment.optimizer", self.optimizer, OPTIMIZERS)
+        checks.whole("experiment.samples (training, validation and test each need one)", self.samples, low=3)
         for name in ("pos_noise", "sensor_noise", "cover_radius", "crossing_radius"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
-                raise ValueError(f"experiment.{name} must be a finite number >= 0, got {v!r}")
+            checks.non_negative(f"experiment.{name}", getattr(self, name))
         self.train_config()  # validates the training fields
 
     @property
@@ -263,6 +260,17 @@ class JoistRun:
             "angle_info": self.angle_info,
         }
 
+    @property
+    def metrics(self) -> dict:
+        """The run's figures as one flat row, for a sweep: ``accuracy_<name>`` (``crossings`` only with
+        path data), ``baseline_grid``, ``baseline_balanced``, ``epochs``, ``best_epoch``,
+        ``train_seconds``, and ``stopped_early`` (a bool, not summarized)."""
+        out = {f"accuracy_{k}": float(v) for k, v in self.accuracy.items() if v is not None}
+        out.update({f"baseline_{k}": float(v) for k, v in self.baseline.items()})
+        out.update({"epochs": int(self.train.epochs), "best_epoch": int(self.train.best_epoch), "train_seconds": float(self.train.seconds),
+                    "stopped_early": bool(self.train.stopped_early)})
+        return out
+
 
 def sign_accuracy(predicted, truth, mask=None) -> float | None:
     """Fraction of cells where ``predicted > 0`` agrees with ``truth`` (optionally within ``mask``)."""
@@ -323,7 +331,7 @@ def joist_crossings(samples: JoistSamples, layout, follow_length: float = 10.0) 
     return samples.true_xy[keep]
 
 
-def run_experiment(spec="4.7", seed: int | None = None, progress: bool = False, **overrides) -> JoistRun:
+def run_joist(spec="4.7", seed: int | None = None, progress: bool = False, **overrides) -> JoistRun:
     """Draw the data, train the network, score the learned map.
 
     Parameters
@@ -341,8 +349,7 @@ def run_experiment(spec="4.7", seed: int | None = None, progress: bool = False, 
     """
     exp = get_experiment(spec, **overrides)
     seed = int(exp.seed if seed is None else seed)
-    if seed < 0:
-        raise ValueError(f"seed must be >= 0, got {seed}")
+    checks.whole("seed", seed, low=0)
     world = load_map(exp.map)
     samples = make_samples(world, exp.data, exp.samples, np.random.default_rng([seed, 0]), exp.pos_noise, exp.sensor_noise, path=exp.path)
     angle, angle_info = None, None
@@ -375,33 +382,3 @@ def _angle_error(a, b) -> float:
     """Smallest difference between two joist angles, modulo π (rad)."""
     d = np.mod(a - b, np.pi)
     return float(min(d, np.pi - d))
-
-
-def sweep(spec, seeds=range(5), progress: bool = False, **overrides) -> dict:
-    """Run an experiment over several seeds; mean, minimum and maximum of each figure.
-
-    Returns
-    -------
-    dict with ``experiment`` (its fields), ``seeds``, ``rows`` (one
-    :meth:`JoistRun.summary` per seed), ``stats``: for every accuracy and
-    for ``epochs`` and ``train_seconds``, ``{"mean", "min", "max"}``,
-    ``decision_metric`` (``"balanced"``) and ``baseline`` (the constant map's
-    ``grid`` and ``balanced`` accuracy).
-    """
-    from tqdm import tqdm
-
-    exp = get_experiment(spec, **overrides)
-    seeds = [int(s) for s in seeds]
-    if not seeds:
-        raise ValueError("sweep needs at least one seed")
-    rows = [run_experiment(exp, seed=s).summary() for s in tqdm(seeds, desc=f"Fig. {exp.figure}", disable=not progress, leave=False)]
-    stats = {}
-    for key in ACCURACIES:
-        vals = [r["accuracy"][key] for r in rows if r["accuracy"][key] is not None]
-        if vals:
-            stats[key] = {"mean": float(np.mean(vals)), "min": float(np.min(vals)), "max": float(np.max(vals))}
-    for key in ("epochs", "train_seconds"):
-        vals = [r[key] for r in rows]
-        stats[key] = {"mean": float(np.mean(vals)), "min": float(np.min(vals)), "max": float(np.max(vals))}
-    baseline = {k: float(np.mean([r["baseline"][k] for r in rows])) for k in ("grid", "balanced")}
-    return {"experiment": exp.to_dict(), "seeds": seeds, "rows": rows, "stats": stats, "decision_metric": DECISION_METRIC, "baseline": baseline}

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from msslam_teach import seeds
 from msslam_teach.io.types import Control, RangeScan, Scan
 from msslam_teach.localization.motion import MotionNoise
 from msslam_teach.slam.landmarks import points_to_observations
@@ -275,7 +276,7 @@ def two_hypothesis_case(world=None, particles: int = 2000, prior_sigma: float = 
     from msslam_teach.world.builtin import builtin_map
 
     world = world or builtin_map("default")
-    rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(0 if rng is None else rng)
+    rng = seeds.generator(rng)
     lay = world.joists
     if lay.angle != 0.0:
         raise ValueError("two_hypothesis_case needs joists parallel to x (angle 0)")

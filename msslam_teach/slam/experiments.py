@@ -2,11 +2,14 @@
 
 Each :class:`SlamExperiment` is one row of a table (or one figure): which
 sensors the filter uses, what fails or happens to the robot, and the
-thesis' single-run figure beside it. :func:`run_experiment` runs one seed;
-:func:`table` runs a whole table over many seeds with the sweep's process
-pool, and reports per row the mean, median and 95% confidence interval of
-each metric next to the thesis' number, plus paired differences between
-rows over the same seeds.
+thesis' single-run figure beside it. This module is the configuration:
+the rows, the thesis' numbers, how an experiment's knobs map onto the
+filter (:func:`fastslam_options`) and how a run is scored
+(:func:`score_run`). Running them is the experiment layer's:
+``run_experiment(FIGURES["C.3"], seed=0)`` or ``run_experiment("C.3")``
+(:func:`msslam_teach.experiments.run_experiment`) runs one seed, and
+:func:`msslam_teach.experiments.slam_runs.table` a whole table over many
+seeds with the one sweep.
 
 The thesis reports one run per row; its numbers are stored in
 :data:`THESIS`. Over seeds our rows are paired: the simulator draws every
@@ -24,14 +27,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-import numpy as np
-
-from msslam_teach.experiments.simulate import simulate_run
-from msslam_teach.experiments.sweep import paired_difference, summarize, sweep
-from msslam_teach.experiments.sweep import seed_list as sweep_seeds
-from msslam_teach.sim.config import NoiseConfig
-from msslam_teach.slam.fastslam import DEFAULT_ESTIMATE
 from msslam_teach.localization.kidnap import FeatureMissConfig
+from msslam_teach.sim.config import NoiseConfig
 from msslam_teach.slam.robustness import KidnapMonitor, failure_metrics, kidnap_outcome
 
 DEFAULT_FUSION = "product"
@@ -189,57 +186,15 @@ def get_table(name: str) -> tuple:
     return TABLES[name]
 
 
-@dataclass
-class SlamRun:
-    """One seed of one experiment: the run, its metrics, and the filter."""
+def fastslam_options(experiment: SlamExperiment, particles: int = 100, fusion: str = DEFAULT_FUSION, noise: NoiseConfig | None = None,
+                     recorder=None, kidnap_config: FeatureMissConfig | None = None, hooks=None, **options):
+    """The FastSLAM settings of ``experiment``: ``(method_options, monitor)``.
 
-    experiment: SlamExperiment
-    seed: int
-    result: object
-    metrics: dict
-    slam: object
-    monitor: object = None
-
-    @property
-    def estimates(self) -> np.ndarray:
-        return self.result.estimates
-
-    @property
-    def truth(self) -> np.ndarray:
-        return self.result.truth
-
-
-def run_experiment(experiment: SlamExperiment, seed: int = 0, particles: int = 100, fusion: str = DEFAULT_FUSION, map="default",
-                   noise: NoiseConfig | None = None, recorder=None, progress: bool = False, kidnap_config: FeatureMissConfig | None = None,
-                   hooks=None, **options) -> SlamRun:
-    """Run one experiment on one seed.
-
-    Parameters
-    ----------
-    experiment : SlamExperiment
-    seed : int
-    particles : int
-        Number of particles (thesis: 100).
-    fusion : str
-        Fusion rule (default product; ``sum`` is the thesis').
-    map : str or WorldMap
-    noise : NoiseConfig, optional
-        The simulator's noise (§3.3 by default); the sensor models take
-        their sigmas from it.
-    recorder : Recorder, optional
-    kidnap_config : FeatureMissConfig, optional
-        Settings of the kidnap monitor (experiments with ``kidnap`` only).
-    hooks : list, optional
-        Extra FastSLAM hooks.
-    options : dict
-        More :class:`FastSLAMConfig` fields (override the experiment's).
-
-    Returns
-    -------
-    SlamRun
-        ``metrics`` has ``mse``, ``rmse``, ``max_error``, ``steps``, and for
-        a failure ``mse_before`` ... ``max_after``, for a kidnapping
-        ``detected``, ``steps_to_detect``, ``steps_to_converge``, ``recovered``.
+    ``options`` are more :class:`~msslam_teach.slam.fastslam.FastSLAMConfig`
+    fields (they override the experiment's); the sensor models take their
+    sigmas from ``noise`` (§3.3 by default). A kidnapped experiment gets a
+    :class:`~msslam_teach.slam.robustness.KidnapMonitor` (with
+    ``kidnap_config``) among its hooks; ``monitor`` is it, or None.
     """
     noise = noise or NoiseConfig()
     opts = dict(experiment.options)
@@ -257,197 +212,16 @@ def run_experiment(experiment: SlamExperiment, seed: int = 0, particles: int = 1
     opts["hooks"] = all_hooks
     if recorder is not None:
         opts["recorder"] = recorder  # the filter adds particles and landmarks, the runner estimates and truth
-    result = simulate_run(map, experiment.sensors, seed, "slam", noise=noise, failures=dict(experiment.failures), kidnap=experiment.kidnap,
-                          recorder=recorder, progress=progress, method_options=opts)
-    metrics = dict(result.metrics)
+    return opts, monitor
+
+
+def score_run(experiment: SlamExperiment, estimates, truth, metrics: dict, monitor=None) -> dict:
+    """A run's metrics: the trajectory's (``metrics``), and for a failure ``mse_before`` ... ``max_after``,
+    for a kidnapping ``detected``, ``steps_to_detect``, ``steps_to_converge``, ``recovered``."""
+    out = dict(metrics)
     for sensor, (first, _last) in experiment.failures.items():
-        metrics.update(failure_metrics(result.estimates, result.truth, first))
+        out.update(failure_metrics(estimates, truth, first))
         break
     if monitor is not None:
-        metrics.update(kidnap_outcome(result.estimates, result.truth, experiment.kidnap[0], monitor.detections))
-    return SlamRun(experiment, int(seed), result, metrics, result.extras["algorithm"], monitor)
-
-
-@dataclass(frozen=True)
-class SlamTask:
-    """A picklable ``seed -> metrics`` task for the sweep's process pool."""
-
-    experiment: SlamExperiment
-    particles: int = 100
-    fusion: str = DEFAULT_FUSION
-    map: str = "default"
-    noise: NoiseConfig = field(default_factory=NoiseConfig)
-    options: dict = field(default_factory=dict)
-
-    def __call__(self, seed: int) -> dict:
-        run = run_experiment(self.experiment, seed, self.particles, self.fusion, self.map, self.noise, **dict(self.options))
-        return {k: (float(v) if isinstance(v, (bool, np.bool_)) else v) for k, v in run.metrics.items()}
-
-
-def table(name: str, seeds=20, particles: int = 100, fusion: str = DEFAULT_FUSION, map="default", noise: NoiseConfig | None = None,
-          executor=None, progress: bool = False, **options) -> dict:
-    """Reproduce thesis table ``name`` over many seeds.
-
-    Parameters
-    ----------
-    name : str
-        ``6.1``, ``C.1`` or ``C.2``.
-    seeds : int or sequence of int
-        ``20`` means seeds 0..19.
-    particles, fusion, map, noise, options
-        As for :func:`run_experiment`.
-    executor : Executor, "serial" or None
-        Passed to :func:`~msslam_teach.experiments.sweep.sweep` (None: a
-        process pool with one worker per core).
-    progress : bool
-        tqdm bars.
-
-    Returns
-    -------
-    dict
-        ``config``; ``rows``: per experiment its ``label``, ``sensors``,
-        ``thesis`` figures, ``summary`` (per metric: n, mean, median, std,
-        ci_low, ci_high, min, max) and per-seed ``values``;
-        ``comparisons``: paired differences ``a - b`` of the MSE (and the
-        after-failure MSE for C.2), each with mean, CI and p-value.
-    """
-    rows_def = get_table(name)
-    seed_list = sweep_seeds(seeds)  # checked against MAX_SEEDS before any list is built
-    if not seed_list:
-        raise ValueError("table needs at least one seed")
-    if isinstance(particles, bool) or not isinstance(particles, (int, np.integer)) or particles < 1:
-        raise ValueError(f"particles must be a whole number >= 1, got {particles!r}")
-    noise = noise or NoiseConfig()
-    own_pool = executor is None
-    if own_pool:
-        from msslam_teach.experiments.sweep import default_executor
-
-        executor = default_executor()
-    out_rows = {}
-    try:
-        for exp in rows_def:
-            task = SlamTask(exp, int(particles), fusion, map, noise, dict(options))
-            res = sweep(task, seed_list, executor=executor, progress=progress, label=f"{name} {exp.name}")
-            metric_keys = [k for k in res.summary if k != "steps"]
-            out_rows[exp.name] = {
-                "label": exp.label,
-                "sensors": list(exp.sensors),
-                "failures": {k: list(v) for k, v in exp.failures.items()},
-                "thesis": dict(exp.thesis),
-                "summary": {k: res.summary[k] for k in metric_keys},
-                "values": {k: res.values(k).tolist() for k in metric_keys},
-            }
-    finally:
-        if own_pool:
-            executor.shutdown()
-    comparisons = []
-    metric = "mse_after" if name == "C.2" else "mse"
-    for a, b in COMPARISONS[name]:
-        if a in out_rows and b in out_rows:
-            d = paired_difference(out_rows[a]["values"][metric], out_rows[b]["values"][metric])
-            va, vb = np.mean(out_rows[a]["values"][metric]), np.mean(out_rows[b]["values"][metric])
-            d.update({"a": a, "b": b, "metric": metric, "ratio": float(vb / va) if va > 0 else float("inf")})
-            comparisons.append(d)
-    return {
-        "config": {"table": name, "seeds": seed_list, "particles": int(particles), "fusion": fusion, "map": map if isinstance(map, str) else getattr(map, "name", "custom"),
-                   "estimate": options.get("estimate", DEFAULT_ESTIMATE), "failure_step": FAIL_STEP if name == "C.2" else None},
-        "rows": out_rows,
-        "comparisons": comparisons,
-    }
-
-
-def kidnap_trials(seeds=20, particles: int = 100, fusion: str = DEFAULT_FUSION, kidnap=KIDNAP, kidnap_config: FeatureMissConfig | None = None,
-                  executor=None, progress: bool = False, **options) -> dict:
-    """Fig. C.3 over many seeds: how often is the kidnapping detected and recovered from?
-
-    Returns
-    -------
-    dict
-        ``detected``, ``recovered``, ``false_alarms`` (counts over seeds),
-        summaries of ``steps_to_detect`` and ``steps_to_converge`` over the
-        recovered seeds, and the per-seed rows.
-    """
-    seed_list = sweep_seeds(seeds)  # checked against MAX_SEEDS before any list is built
-    exp = SlamExperiment("kidnap", "Kidnapped robot, all fused sensors", ("ir", "joist", "light", "compass"), kidnap=tuple(kidnap), figure="C.3")
-    opts = dict(options)
-    if kidnap_config is not None:
-        opts["kidnap_config"] = kidnap_config
-    task = SlamTask(exp, int(particles), fusion, options=opts)
-    res = sweep(task, seed_list, executor=executor, progress=progress, metrics=["mse", "max_error", "detected", "recovered", "false_alarms"])
-    rows = res.rows
-    rec = [r for r in rows if r["recovered"]]
-    out = {
-        "config": {"kidnap": list(kidnap), "seeds": seed_list, "particles": int(particles), "fusion": fusion,
-                   "resampling": getattr(options.get("resampling"), "mode", "every")},
-        "seeds": len(rows),
-        "detected": int(sum(bool(r["detected"]) for r in rows)),
-        "recovered": int(len(rec)),
-        "false_alarms": int(sum(int(r["false_alarms"]) for r in rows)),
-        "rows": rows,
-    }
-    if rec:
-        out["steps_to_detect"] = summarize([r["steps_to_detect"] for r in rec])
-        out["steps_to_converge"] = summarize([r["steps_to_converge"] for r in rec])
-    return out
-
-
-@dataclass(frozen=True)
-class MethodTask:
-    """Picklable ``seed -> metrics`` of any registered method on the simulated route."""
-
-    method: str
-    sensors: tuple = ("ir",)
-    map: str = "default"
-    options: dict = field(default_factory=dict)
-
-    def __call__(self, seed: int) -> dict:
-        return dict(simulate_run(self.map, self.sensors, seed, self.method, method_options=dict(self.options)).metrics)
-
-
-def ekf_comparison(seeds=10, executor=None, progress: bool = False, **fastslam_options) -> dict:
-    """FastSLAM against EKF-SLAM on the same IR corners and the same seeds (thesis Ch. 6, "Why FastSLAM?").
-
-    Returns
-    -------
-    dict
-        ``fastslam`` and ``ekf_slam`` summaries of MSE and max error, the
-        per-seed MSEs, and the paired difference ``fastslam - ekf_slam``.
-    """
-    seed_list = sweep_seeds(seeds)  # checked against MAX_SEEDS before any list is built
-    fs = sweep(MethodTask("slam", ("ir",), options=dict(fastslam_options)), seed_list, executor=executor, progress=progress, metrics=["mse", "max_error"])
-    ekf = sweep(MethodTask("ekf_slam", ("ir",)), seed_list, executor=executor, progress=progress, metrics=["mse", "max_error"])
-    return {
-        "seeds": seed_list,
-        "fastslam": fs.summary,
-        "ekf_slam": ekf.summary,
-        "values": {"fastslam": fs.values("mse").tolist(), "ekf_slam": ekf.values("mse").tolist()},
-        "fastslam_minus_ekf": paired_difference(fs.values("mse"), ekf.values("mse")),
-    }
-
-
-def failure_sweep(fail_steps=(16, 24, 32, 40), seeds=20, particles: int = 100, fusion: str = DEFAULT_FUSION, executor=None, progress: bool = False, **options) -> dict:
-    """Table C.2 for several failure steps: how much do joist and light save, depending on when the IR fails?
-
-    Returns
-    -------
-    dict
-        Per failure step: ``distance`` and ``all`` summaries of ``mse_after``,
-        their ratio of means and of medians, and the paired difference.
-    """
-    seed_list = sweep_seeds(seeds)  # checked against MAX_SEEDS before any list is built
-    out = {}
-    for step in fail_steps:
-        rows = {}
-        for name, sensors in (("distance", ("ir",)), ("all", ("ir", "joist", "light"))):
-            exp = SlamExperiment(name, name, sensors, failures={"ir": (int(step), None)})
-            rows[name] = sweep(SlamTask(exp, int(particles), fusion, options=dict(options)), seed_list, executor=executor, progress=progress,
-                               metrics=["mse_before", "mse_after", "max_after"])
-        d, a = rows["distance"].values("mse_after"), rows["all"].values("mse_after")
-        out[int(step)] = {
-            "distance": rows["distance"].summary["mse_after"],
-            "all": rows["all"].summary["mse_after"],
-            "ratio_of_means": float(d.mean() / a.mean()),
-            "ratio_of_medians": float(np.median(d) / np.median(a)),
-            "all_minus_distance": paired_difference(a, d),
-        }
+        out.update(kidnap_outcome(estimates, truth, experiment.kidnap[0], monitor.detections))
     return out

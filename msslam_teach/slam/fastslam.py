@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from msslam_teach import seeds
 from msslam_teach.io.types import Control, Scan
 from msslam_teach.localization.estimates import ESTIMATORS, extract_estimate
 from msslam_teach.localization.motion import MotionNoise, predict_with_heading
@@ -190,7 +191,7 @@ class FastSLAM:
         self.config = config or FastSLAMConfig()
         if rng is None:
             raise ValueError("FastSLAM needs a numpy.random.Generator or an integer seed (rng=...)")
-        self.rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(rng)
+        self.rng = seeds.generator(rng)  # the library's one default: None means seed 0
         self._estimate_rng = np.random.default_rng(self.rng.integers(2**63))
         self.recorder = recorder
         self.factories = dict(algorithms or {})

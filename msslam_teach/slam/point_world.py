@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from msslam_teach import seeds
 from msslam_teach.io.types import Control, Reading, Scan
 from msslam_teach.world.geometry import wrap_angle
 
@@ -68,7 +69,7 @@ def point_world(steps: int = 500, landmarks: int = 8, rng=None, radius: float = 
         raise ValueError(f"steps must be a whole number >= 1, got {steps!r}")
     if isinstance(landmarks, bool) or not isinstance(landmarks, (int, np.integer)) or landmarks < 1:
         raise ValueError(f"landmarks must be a whole number >= 1, got {landmarks!r}")
-    rng = rng if isinstance(rng, np.random.Generator) else np.random.default_rng(0 if rng is None else rng)
+    rng = seeds.generator(rng)
     ang = np.arange(landmarks) * 2 * np.pi / landmarks + 0.3
     marks = np.column_stack([1.4 * radius * np.cos(ang), 1.4 * radius * np.sin(ang)])
     turn = step_length / radius

@@ -30,8 +30,9 @@ from pathlib import Path
 
 import numpy as np
 
+from msslam_teach import seeds
+from msslam_teach.io.loop import run as run_method
 from msslam_teach.metrics import trajectory_metrics
-from msslam_teach.experiments.runner import run as run_method
 from msslam_teach.sim.config import NoiseConfig, SimConfig
 from msslam_teach.sim.robot import Simulator
 from msslam_teach.slam.fastslam import FastSLAMConfig, make_fastslam
@@ -263,7 +264,7 @@ def new_drive_seed(seed: int) -> int:
 def _slam_run(world, seed, sensors, config, noise, sensor_options=None, hooks=None):
     """One simulated run where the robot carries ``ir`` and ``joist`` and the filter uses ``sensors``."""
     sim = Simulator(world, SimConfig(sensors=("ir", "joist", "gyro", "encoder"), noise=noise), seed=seed)
-    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0].spawn(1)[0])
+    rng = seeds.stream(seed, "method")
     opts = dict(sensor_options or {})
     opts.setdefault("noise", noise)
     slam = make_fastslam(world, world.start.copy(), sensors=sensors, rng=rng, config=config, sensor_options=opts, hooks=hooks or [])
@@ -414,7 +415,7 @@ def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100
     config = FastSLAMConfig(particles=particles, fusion=fusion)
     log = ParticleLog("joist")
     ir_only = _slam_run(repeat_route(world, int(laps)), seed, ("ir",), config, noise, hooks=[log])
-    draw_rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(3)[2])
+    draw_rng = seeds.stream(seed, "slam_training_draws")
     xy, readings, steps = draw_training_samples(log, samples, draw_rng, draw)
     high = np.nextafter(np.asarray(world.size), 0.0)
     true_xy = np.clip(ir_only.truth[steps, :2], 0.0, high)
@@ -635,58 +636,9 @@ class RerunComparison:
         return out
 
 
-def compare_rerun_designs(seeds=DEVELOPMENT_SEEDS, designs=DEVELOPMENT_DESIGNS, drives=("new",), true_map: bool = True,
-                          executor=None, progress: bool = False, **task_options) -> dict:
-    """The §6.3 development table: each rerun design's MSE against IR only's, paired by seed.
-
-    Chapter 7 chooses the learned map's floor with it on
-    :data:`DEVELOPMENT_SEEDS` (a second drive, ``drives=("new",)``); the
-    results page runs the chosen design on the reported seeds for both
-    drives (Fig. 6.13).
-
-    Parameters
-    ----------
-    seeds : int or sequence of int
-        ``20`` means 0..19.
-    designs : sequence of RerunDesign
-    drives : sequence of str
-        ``new`` and/or ``same`` (see :func:`train_joist_map_from_slam`);
-        one training serves all of them.
-    true_map : bool
-        Also run IR with the true joist map, for scale.
-    executor : Executor, "serial" or None
-        As for :func:`~msslam_teach.experiments.sweep.sweep` (None: a
-        process pool, one worker per core). A seed takes about half a
-        minute on one core, most of it the network's 1,000 epochs.
-    task_options
-        More :class:`RerunComparison` fields (``map``, ``max_epochs``, ...).
-
-    Returns
-    -------
-    dict
-        ``seeds``; ``map``: summaries of the learned maps' metrics;
-        ``tables``: per drive ``ir_only`` (summary of its MSE) and ``rows``,
-        the true map's first, then one per design in order, each with
-        ``key``, ``label``, ``design`` (None for the true map),
-        ``default``, ``mse`` (summary), ``difference`` (the paired
-        difference rerun − IR only, with its 95% interval and p-value),
-        ``differences`` (per seed), ``better`` (seeds where the rerun's MSE
-        is below IR only's) and ``n``; and ``best``, the key of the learned
-        design with the lowest mean difference.
-    """
-    from msslam_teach.experiments.sweep import sweep
-
-    seed_list = list(range(int(seeds))) if isinstance(seeds, (int, np.integer)) else [int(s) for s in seeds]
-    if not seed_list:
-        raise ValueError("compare_rerun_designs needs at least one seed")
-    task = RerunComparison(designs=tuple(designs), drives=tuple(drives), true_map=bool(true_map), **task_options)
-    res = sweep(task, seed_list, executor=executor, progress=progress)
-    return _comparison_tables(task, res.seeds, res.rows)
-
-
 def _comparison_tables(task: RerunComparison, seed_list, rows) -> dict:
     """:func:`compare_rerun_designs`' tables from the per-seed rows of ``task``."""
-    from msslam_teach.experiments.sweep import SweepResult, paired_difference, summarize
+    from msslam_teach.stats import SweepResult, paired_difference, summarize
 
     res = SweepResult(seeds=list(seed_list), rows=list(rows))
     tables = {}
@@ -708,7 +660,7 @@ def _comparison_tables(task: RerunComparison, seed_list, rows) -> dict:
 
 # The development runs behind chapter 7's floor choice: 20 seeds of a 1,000-epoch network each,
 # about five CPU-minutes, too long for every book build. They are recorded by
-# record_development_runs (per seed, every MSE), the chapter's table is computed from the record
+# msslam_teach.experiments.slam_runs.record_development_runs (per seed, every MSE), the chapter's table is computed from the record
 # by development_table, and the test suite reruns one seed and checks it gives the recorded row.
 DEVELOPMENT_RECORD = Path(__file__).with_name("development_runs.json")
 
@@ -716,24 +668,6 @@ DEVELOPMENT_RECORD = Path(__file__).with_name("development_runs.json")
 def development_task() -> RerunComparison:
     """The :class:`RerunComparison` of chapter 7's development table (every candidate, a second drive)."""
     return RerunComparison(designs=DEVELOPMENT_DESIGNS, drives=("new",), true_map=True)
-
-
-def record_development_runs(path=DEVELOPMENT_RECORD, seeds=DEVELOPMENT_SEEDS, executor=None, progress: bool = True):
-    """Run :func:`development_task` on ``seeds`` and write every seed's row to ``path`` (JSON).
-
-    ``python -m msslam_teach.slam.training`` does this for the library's
-    record. Returns the path.
-    """
-    import json
-
-    from msslam_teach.experiments.sweep import sweep
-
-    task = development_task()
-    res = sweep(task, list(seeds), executor=executor, progress=progress)
-    record = {"what": "chapter 7 (§6.3) development runs: RerunComparison per seed, MSE in in²",
-              "designs": [d.key for d in task.designs], "drives": list(task.drives), "seeds": list(res.seeds), "rows": res.rows}
-    Path(path).write_text(json.dumps(record, indent=1) + "\n")
-    return Path(path)
 
 
 def development_table(path=DEVELOPMENT_RECORD) -> dict:
@@ -748,9 +682,3 @@ def development_table(path=DEVELOPMENT_RECORD) -> dict:
     out = _comparison_tables(task, record["seeds"], record["rows"])
     out["record"] = str(path)
     return out
-
-
-if __name__ == "__main__":  # python -m msslam_teach.slam.training [PATH]: rerecord the development runs
-    import sys
-
-    print(record_development_runs(sys.argv[1] if len(sys.argv) > 1 else DEVELOPMENT_RECORD))

@@ -21,7 +21,8 @@ from functools import lru_cache
 import numpy as np
 
 from msslam_teach.learning.data import JoistSamples
-from msslam_teach.learning.experiments import JoistExperiment, JoistRun, run_experiment
+from msslam_teach.experiments.runner import run_experiment
+from msslam_teach.learning.experiments import JoistExperiment, JoistRun
 from msslam_teach.viz.pf_panels import _in_place, canvas_frame, set_limits
 
 # Settings the widget trains with: the full limits of the thesis would take

@@ -200,7 +200,8 @@ def slam_panel(ir: bool = True, joist: bool = True, light: bool = True, fusion: 
     """
     from msslam_teach.localization.motion import MotionNoise
     from msslam_teach.sim.config import NoiseConfig
-    from msslam_teach.slam.experiments import SlamExperiment, run_experiment
+    from msslam_teach.experiments.slam_runs import run_slam as run_experiment
+    from msslam_teach.slam.experiments import SlamExperiment
 
     sensors = tuple(s for s, on in (("ir", ir), ("joist", joist), ("light", light)) if on)
     exp = SlamExperiment("panel", "+".join(sensors) or "none", sensors)
