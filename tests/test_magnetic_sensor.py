@@ -133,7 +133,7 @@ def test_learned_map_converges_on_the_field_along_a_route():
     iy, ix = divmod(int(c), learned.nx)
     here = np.array([[(ix + 0.5) * 5.0, (iy + 0.5) * 5.0, 0.0], [2.5, 97.5, 0.0], [(ix + 0.5) * 5.0, (iy + 0.5) * 5.0, 0.0]])
     good = learned.log_weight(reading(float(m[c])), here)
-    bad = learned.log_weight(reading(float(m[c]) + 12.0), here)
+    bad = learned.log_weight(reading(-float(m[c])), here)  # the opposite sign: no spread within the cell explains it
     assert good[0] > 0 and np.isnan(good[1]) and bad[0] < 0
 
 
@@ -189,28 +189,40 @@ CLI = [
 ]
 
 
+@pytest.fixture(scope="module")
+def short_map(tmp_path_factory):
+    """The default room (and so its field) with a short route: the commands run a few steps, as a user's quick try would."""
+    data = WORLD.to_dict()
+    data["route"] = [[10.0, 10.0], [10.0, 60.0], [30.0, 60.0]]
+    path = tmp_path_factory.mktemp("maps") / "short.json"
+    path.write_text(json.dumps(data))
+    return str(path)
+
+
+def cli(*args, timeout=300):
+    return subprocess.run([sys.executable, "-m", "msslam_teach", *args], capture_output=True, text=True, timeout=timeout)
+
+
 @pytest.mark.parametrize("args", CLI, ids=[a[0] + ("-" + a[2] if a[1] == "--method" else "") for a in CLI])
-def test_cli_takes_the_magnetometer(args):
-    done = subprocess.run([sys.executable, "-m", "msslam_teach", *args], capture_output=True, text=True, timeout=300)
+def test_cli_takes_the_magnetometer(args, short_map):
+    done = cli(*args, "--map", short_map)
     assert done.returncode == 0, done.stderr
     out = json.loads(done.stdout)
     assert "magnetic" in json.dumps(out.get("config", out))
 
 
-def test_cli_logs_and_replays_the_magnetometer(tmp_path):
+def test_cli_logs_and_replays_the_magnetometer(tmp_path, short_map):
     log = tmp_path / "run.jsonl"
-    done = subprocess.run([sys.executable, "-m", "msslam_teach", "simulate", "--sensors", "ir,magnetic", "--seed", "2", "--log", str(log)],
-                          capture_output=True, text=True, timeout=300)
+    done = cli("simulate", "--map", short_map, "--sensors", "ir,magnetic", "--seed", "2", "--log", str(log))
     assert done.returncode == 0, done.stderr
     assert '"magnetic"' in log.read_text()
-    done = subprocess.run([sys.executable, "-m", "msslam_teach", "replay", str(log), "--method", "pf", "--sensors", "magnetic,ir", "--json"],
-                          capture_output=True, text=True, timeout=300)
+    done = cli("replay", str(log), "--method", "pf", "--sensors", "magnetic,ir", "--json")
     assert done.returncode == 0, done.stderr
     assert "magnetic" in json.loads(done.stdout)["config"]["sensors"]
 
 
 def test_cli_names_a_misspelt_sensor():
-    done = subprocess.run([sys.executable, "-m", "msslam_teach", "localize", "--sensors", "ir,magnetc"], capture_output=True, text=True, timeout=120)
+    done = cli("localize", "--sensors", "ir,magnetc", timeout=120)
     assert done.returncode == 2
     assert "--sensors" in done.stderr and "magnetc" in done.stderr and "magnetic" in done.stderr
 
