@@ -110,3 +110,102 @@ def test_parse_sensors_and_methods():
         get_method("nope")
     with pytest.raises(ValueError, match="no options"):
         get_method("deadreckoning")(None, [0, 0, 0], colour=1)
+
+
+# -- the one runner, its naming scheme and its sweep task ----------------------------------------
+def test_one_runner_runs_both_kinds_by_figure_name():
+    from msslam_teach.experiments import ExperimentTask, run_experiment
+    from msslam_teach.experiments.runner import experiment_names, get_experiment
+    from msslam_teach.experiments.slam_runs import run_slam
+    from msslam_teach.learning.experiments import JoistExperiment, run_joist
+    from msslam_teach.slam.experiments import FIGURES, SlamExperiment
+
+    names = experiment_names()
+    assert "4.7" in names and "C.3" in names and len(names) == len(set(names))  # one scheme, no name twice
+    assert isinstance(get_experiment("4.23"), JoistExperiment) and get_experiment("C.3") is FIGURES["C.3"]
+    # a SLAM figure by name is its SlamExperiment's run, bit for bit
+    by_name = run_experiment("6.5", seed=3, particles=20)
+    direct = run_slam(FIGURES["6.5"], 3, particles=20)
+    assert isinstance(by_name.experiment, SlamExperiment)
+    np.testing.assert_array_equal(by_name.estimates, direct.estimates)
+    assert by_name.metrics == direct.metrics and by_name.metrics["mse"] > 0
+    # a joist figure: overrides are the experiment's fields
+    small = dict(max_epochs=3, samples=300)
+    j = run_experiment("4.7", seed=2, **small)
+    assert j.experiment.max_epochs == 3 and j.seed == 2
+    np.testing.assert_array_equal(j.predicted, run_joist("4.7", seed=2, **small).predicted)
+    assert set(j.metrics) >= {"accuracy_grid", "accuracy_balanced", "accuracy_covered", "baseline_grid", "epochs"}
+    assert "accuracy_crossings" not in j.metrics  # random data has no path to cross joists on
+    assert j.metrics["accuracy_balanced"] == j.accuracy["balanced"]
+    # the sweep task is the runner's metrics, booleans as rates
+    task = ExperimentTask("C.3", {"particles": 20})
+    row = task(0)
+    assert isinstance(row["detected"], float) and row["detected"] in (0.0, 1.0)
+    assert row["mse"] == run_experiment("C.3", seed=0, particles=20).metrics["mse"]
+    with pytest.raises(ValueError, match="unknown experiment 'Z.9'; expected one of 4.5"):
+        run_experiment("Z.9")
+    with pytest.raises(ValueError, match="options when it is run"):
+        get_experiment("C.3", particles=10)
+
+
+def test_the_sweep_summarizes_the_runners_metrics():
+    from msslam_teach.experiments import ExperimentTask
+
+    res = sweep(ExperimentTask("4.7", {"max_epochs": 2, "samples": 300}), [0, 1], executor="serial")
+    acc = res.values("accuracy_balanced")
+    assert res.seeds == [0, 1] and acc.shape == (2,)
+    assert res.summary["accuracy_balanced"]["mean"] == pytest.approx(acc.mean())
+    assert res.summary["accuracy_balanced"]["min"] == acc.min() and res.rows[1]["seed"] == 1
+
+
+# -- named seed streams and the one default generator; the checks' one message shape --------------
+def test_named_streams_are_the_recipes_they_replace():
+    from msslam_teach import seeds
+
+    for s in (0, 7, 2**40):
+        old = np.random.default_rng(np.random.SeedSequence(s).spawn(1)[0].spawn(1)[0]).random(4)
+        np.testing.assert_array_equal(seeds.stream(s, "method").random(4), old)
+        old = np.random.default_rng(np.random.SeedSequence(s).spawn(3)[2]).random(4)
+        np.testing.assert_array_equal(seeds.stream(s, "slam_training_draws").random(4), old)
+    assert not np.array_equal(seeds.stream(1, "method").random(3), seeds.stream(2, "method").random(3))
+    g = np.random.default_rng(5)
+    assert seeds.generator(g) is g
+    np.testing.assert_array_equal(seeds.generator(None).random(3), np.random.default_rng(0).random(3))
+    np.testing.assert_array_equal(seeds.generator(9).random(3), np.random.default_rng(9).random(3))
+    with pytest.raises(ValueError, match="unknown random stream 'noise'"):
+        seeds.stream(0, "noise")
+
+
+def test_the_random_defaults_are_one_helper():
+    """EKF-SLAM's two-hypothesis case, the point world and the kidnap monitor draw from seed 0 without a generator."""
+    from msslam_teach.slam.ekf_slam import two_hypothesis_case
+    from msslam_teach.slam.point_world import point_world
+    from msslam_teach.slam.robustness import KidnapMonitor
+
+    a, b = point_world(steps=20), point_world(steps=20, rng=np.random.default_rng(0))
+    np.testing.assert_array_equal(a.truth, b.truth)
+    c = two_hypothesis_case(particles=200)
+    d = two_hypothesis_case(particles=200, rng=np.random.default_rng(0))
+    assert repr(c) == repr(d)
+    assert KidnapMonitor().rng.random() == np.random.default_rng(0).random()
+
+
+def test_checks_name_the_value_and_what_was_expected():
+    from msslam_teach import checks
+
+    assert checks.positive("sigma", 2) == 2.0 and isinstance(checks.whole("n", np.int64(3), low=1), int)
+    assert checks.fraction("keep", 0.0, low_open=False) == 0.0 and checks.one_of("rule", "sum", ("sum", "product")) == "sum"
+    cases = [
+        (lambda: checks.positive("sigma", 0), "sigma must be a finite number > 0, got 0"),
+        (lambda: checks.positive("sigma", float("nan")), "sigma must be a finite number > 0, got nan"),
+        (lambda: checks.non_negative("delay", -1.0), "delay must be a finite number >= 0, got -1.0"),
+        (lambda: checks.fraction("threshold", 1.0), r"threshold must be a finite number in \(0, 1\), got 1.0"),
+        (lambda: checks.number("gain", 2.0, 0.5, 1.5), r"gain must be a finite number in \[0.5, 1.5\], got 2.0"),
+        (lambda: checks.whole("particles", True, low=1), "particles must be a whole number >= 1, got True"),
+        (lambda: checks.whole("particles", 2.0, low=1), "particles must be a whole number >= 1, got 2.0"),
+        (lambda: checks.whole("beams", 99, 1, 50), "beams must be a whole number from 1 to 50, got 99"),
+        (lambda: checks.one_of("rule", "max", ("sum", "product")), "rule must be one of sum, product, got 'max'"),
+    ]
+    for call, message in cases:
+        with pytest.raises(ValueError, match=f"^{message}$"):
+            call()

@@ -89,7 +89,7 @@ _UNITS = {"mse": "in²", "mse_before": "in²", "mse_after": "in²", "max_error":
 
 
 def format_table(out: dict) -> str:
-    """A plain-text rendering of :func:`msslam_teach.slam.experiments.table`'s result."""
+    """A plain-text rendering of :func:`msslam_teach.experiments.slam_runs.table`'s result."""
     cfg = out["config"]
     seeds = cfg["seeds"]
     lines = [f"Table {cfg['table']}: seeds {seeds[0]} to {seeds[-1]} ({len(seeds)}), {cfg['particles']} particles, fusion {cfg['fusion']}, "

@@ -168,7 +168,7 @@ class CloudNeesTask:
     """Picklable ``seed -> metrics`` of one run with the NEES of its cloud at every step.
 
     ``method="slam"`` runs the FastSLAM experiment of
-    :func:`msslam_teach.slam.experiments.run_experiment` (the run of Table
+    :func:`msslam_teach.experiments.slam_runs.run_slam` (the run of Table
     6.1's row with these ``sensors``, the same seed giving the same MSE);
     ``method="pf"`` the particle filter of chapter 5 on the known map
     (:func:`~msslam_teach.experiments.simulate.simulate_run`, as

@@ -15,7 +15,7 @@ and a function that runs it over seeds and counts:
   the robot (:func:`~msslam_teach.localization.kidnap.recovery_steps`).
 
 Book chapter *Particle filters*; FastSLAM's kidnapped robot (Fig. C.3) is
-:func:`msslam_teach.slam.experiments.kidnap_trials`.
+:func:`msslam_teach.experiments.slam_runs.kidnap_trials`.
 """
 
 from __future__ import annotations

@@ -191,7 +191,7 @@ class FastSLAM:
         self.config = config or FastSLAMConfig()
         if rng is None:
             raise ValueError("FastSLAM needs a numpy.random.Generator or an integer seed (rng=...)")
-        self.rng = seeds.generator(rng)  # the library's one default: None means seed 0
+        self.rng = seeds.generator(rng)  # a Generator as it is, a seed through the library's one helper
         self._estimate_rng = np.random.default_rng(self.rng.integers(2**63))
         self.recorder = recorder
         self.factories = dict(algorithms or {})

@@ -106,7 +106,7 @@ def run_point_world(world: PointWorld, method: str = "fastslam", particles: int 
 
         cfg = FastSLAMConfig(particles=particles, estimate="weighted_mean", motion=motion,
                              landmarks=LandmarkConfig(association="known", range_sigma=0.5, bearing_sigma=0.02, capacity=8, max_range=1e9))
-        algo = FastSLAM(None, world.start, cfg, sensors=("landmarks",), rng=0 if rng is None else rng)
+        algo = FastSLAM(None, world.start, cfg, sensors=("landmarks",), rng=seeds.generator(rng))
     elif method == "ekf":
         from msslam_teach.slam.ekf_slam import EKFSLAM, EKFSLAMConfig
 
