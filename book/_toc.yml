@@ -10,6 +10,7 @@ chapters:
   - file: 05_particle_filters
   - file: 06_joist_network
   - file: 07_fastslam
+  - file: 07b_adding_a_sensor
   - file: 08_sensor_failure
   - file: 09_robot_lab
   - file: 10_teachers_guide
