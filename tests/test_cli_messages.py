@@ -28,10 +28,14 @@ def test_a_negative_seed_names_the_option_and_the_value(capsys, command):
 
 @pytest.mark.parametrize("command", [["simulate"], ["slam"], ["localize", "--method", "pf"]])
 def test_sensors_failures_and_kidnaps_are_checked_the_same_way_everywhere(capsys, command):
+    from msslam_teach.commands._common import cli_sensors
+
+    known = ", ".join(cli_sensors())  # the sensor registry's scan sensors: the built-in four first
+    assert known.startswith("ir, joist, light, compass")
     assert _err(capsys, command + ["--sensors", ""]) == (
-        "--sensors '': expected a comma list of ir, joist, light, compass, or none / all (write none for no sensors)")
+        f"--sensors '': expected a comma list of {known}, or none / all (write none for no sensors)")
     assert _err(capsys, command + ["--sensors", "ir,sonar"]) == (
-        "--sensors ir,sonar: unknown sensor 'sonar'; expected a comma list of ir, joist, light, compass, or none / all")
+        f"--sensors ir,sonar: unknown sensor 'sonar'; expected a comma list of {known}, or none / all")
     assert _err(capsys, command + ["--kidnap", "500"]) == "--kidnap 500: expected a step from 1 to 63 (the route of map default has 64 steps)"
     assert _err(capsys, command + ["--kidnap", "0"]) == "--kidnap 0: expected a step number >= 1"
     if command[0] == "localize":
@@ -44,7 +48,7 @@ def test_sensors_failures_and_kidnaps_are_checked_the_same_way_everywhere(capsys
         "--fail ir@70: step 70 is past the end of the run (64 steps); expected a first step from 1 to 63")
     assert _err(capsys, command + ["--fail", "ir@10", "--fail", "ir@30"]) == (
         "--fail ir@30: ir already fails (--fail ir@10); give one window per sensor")
-    assert _err(capsys, command + ["--fail", "sonar@3"]) == "--fail sonar@3: unknown sensor 'sonar'; expected one of ir, joist, light, compass"
+    assert _err(capsys, command + ["--fail", "sonar@3"]) == f"--fail sonar@3: unknown sensor 'sonar'; expected one of {known}"
 
 
 @pytest.mark.parametrize("command", [["table", "6.1"], ["localize"], ["joist-nn"]])
@@ -97,7 +101,7 @@ def test_a_map_and_an_output_path_are_checked_before_anything_runs(capsys, logs,
 
 def test_method_options_are_named_in_their_messages(capsys):
     assert _err(capsys, ["localize", "--fusion", "max"]) == "--fusion max: grid fusion 'max' is not known; expected one of sum, weighted, mean, median, product"
-    assert _err(capsys, ["slam", "--fusion", "vote"]) == "--fusion vote: fusion must be one of sum, mean, median, product, got 'vote'"
+    assert _err(capsys, ["slam", "--fusion", "vote"]) == "--fusion vote: fusion must be one of sum, weighted, mean, median, product, got 'vote'"
     assert _err(capsys, ["slam", "--particles", "0"]) == "--particles 0: expected a number of particles >= 1"
     assert _err(capsys, ["simulate", "--method", "magic"]) == "--method magic: unknown method; expected one of deadreckoning, ekf_slam, grid, pf, slam"
 
