@@ -46,7 +46,7 @@ def add_slam_options(p):
     """The FastSLAM settings ``slam`` and ``table`` share."""
     p.add_argument("--particles", type=_as_type(lambda t, o: count_value(t, o, 1, "a number of particles"), "--particles"), default=100,
                    help="number of particles (default 100, the thesis')")
-    p.add_argument("--fusion", default=None, help="fusion rule: product (default), sum (the thesis'), mean, median")
+    p.add_argument("--fusion", default=None, help="fusion rule: product (default), sum, weighted (the thesis' sum with its sensor table), mean, median")
     p.add_argument("--estimate", default="weighted_mean", help="estimate: weighted_mean (default), kmeans (the thesis'), kmeans_merged, best, mean")
     p.add_argument("--resampling", default=None, help="when to resample: every (thesis, default), ess, ess:FRACTION, interval:STEPS[:MEMORY] (weight filter, eq. 5.4 / IIR)")
 
