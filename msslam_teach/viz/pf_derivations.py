@@ -235,5 +235,24 @@ def steps_to_underflow(likelihood: float = 1e-3, sensors: int = 4, subnormal: bo
     return t
 
 
+def cloud_nees(clouds, truth) -> np.ndarray:
+    """``(T,)`` NEES of each step's cloud: its mean's error against the covariance of its spread.
+
+    ``clouds``: ``(T, N, 3)`` equally weighted poses (after resampling);
+    ``truth``: ``(T, 3)``. Headings are averaged on the circle and their
+    errors wrapped, so a cloud astride ±π is handled.
+    """
+    c = np.asarray(clouds, dtype=float)
+    truth = np.asarray(truth, dtype=float)
+    mean = c.mean(axis=1)
+    mean[:, 2] = np.angle(np.exp(1j * c[:, :, 2]).mean(axis=1))
+    d = c - mean[:, None, :]
+    d[..., 2] = np.angle(np.exp(1j * d[..., 2]))
+    cov = np.einsum("tni,tnj->tij", d, d) / (c.shape[1] - 1) + np.diag([1e-9, 1e-9, 1e-12])
+    e = mean - truth
+    e[:, 2] = np.angle(np.exp(1j * e[:, 2]))
+    return np.einsum("ti,ti->t", e, np.linalg.solve(cov, e[..., None])[..., 0])
+
+
 __all__ = ["run_with_weights", "ess_of", "augmented_mcl", "kld_bound", "occupied_bins", "kld_sample_size", "copy_counts",
-           "systematic_variance", "multinomial_variance", "steps_to_underflow", "effective_sample_size"]
+           "systematic_variance", "multinomial_variance", "steps_to_underflow", "effective_sample_size", "cloud_nees"]
