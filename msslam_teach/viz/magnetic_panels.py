@@ -147,8 +147,7 @@ class LearnedMapFigure:
         self.ax_true.set_title("true field, paths", fontsize=9)
         import matplotlib
 
-        cmap = matplotlib.colormaps["RdBu_r"].copy()
-        cmap.set_bad("#c8c8c8")
+        cmap = matplotlib.colormaps["RdBu_r"].with_extremes(bad="#c8c8c8")
         self.learned = self.ax_learned.imshow(np.full((20, 20), np.nan), extent=(0, self.world.width, 0, self.world.height), **dict(kw, cmap=cmap))
         for ax in (self.ax_true, self.ax_learned):
             plot_map(self.world, ax=ax, joists=False, corners=False, beacon=False, route=False)
@@ -266,7 +265,8 @@ def learned_map_twin(seed: int = 0, sigmas=TWIN_SIGMAS, every: int = TWIN_STEP_E
     steps = list(range(every, T + 1, every))
     return in_process_twin(
         learned_map_frames,
-        [select("sigma", tuple(float(s) for s in sigmas), "magnetometer σ", default=1.0, texts=[f"{s:g} µT" for s in sigmas]),
+        [select("sigma", tuple(float(s) for s in sigmas), "magnetometer σ", default=1.0 if 1.0 in sigmas else float(sigmas[0]),
+                texts=[f"{s:g} µT" for s in sigmas]),
          toggle("magnetic", "magnetometer on", default=True),
          player("step", len(steps), "step", texts=[str(s) for s in steps])],
         fixed={"seed": int(seed), "every": int(every)},
