@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from msslam_teach import checks
 from msslam_teach.localization.light_turn import TurnTracker, TurnTrackerConfig
 from msslam_teach.sim.light_scan import LightScanConfig, light_reading, light_scan
 
@@ -50,10 +51,8 @@ def track_turn(target: float, pose, sources, rate: float = float(np.deg2rad(3.0)
     target = float(target)
     if not np.isfinite(target) or target <= 0:
         raise ValueError(f"target turn must be a finite angle > 0 rad, got {target!r}")
-    if not np.isfinite(rate) or rate <= 0:
-        raise ValueError(f"turn rate must be > 0 rad per interval, got {rate!r}")
-    if not np.isfinite(slip_sigma) or slip_sigma < 0:
-        raise ValueError(f"slip_sigma must be >= 0, got {slip_sigma!r}")
+    checks.positive("turn rate (rad per interval)", rate)
+    checks.non_negative("slip_sigma", slip_sigma)
     scan_config = scan_config or LightScanConfig()
     pose = np.asarray(pose, dtype=float)
     light_map = light_scan(pose, sources, scan_config, rng, walls)

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from msslam_teach import checks
 from msslam_teach.localization.estimates import circular_mean
 from msslam_teach.localization.particles import check_count, get_resampler, normalized_weights
 from msslam_teach.world.geometry import wrap_angle
@@ -128,9 +129,7 @@ class TurnTrackerConfig:
     def __post_init__(self):
         check_count(self.particles)
         for name in ("turn_sigma", "light_sigma"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
-                raise ValueError(f"turn tracker {name} must be a finite number > 0, got {v!r}")
+            checks.positive(f"turn tracker {name}", getattr(self, name))
         get_resampler(self.resampler)
 
 

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from msslam_teach import checks
 from msslam_teach.world.geometry import ray_cast
 
 
@@ -27,12 +28,9 @@ class LightSource:
     power: float = 1000.0
 
     def __post_init__(self):
-        for name in ("x", "y", "power"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v):
-                raise ValueError(f"light source {name} must be a finite number, got {v!r}")
-        if self.power <= 0:
-            raise ValueError(f"light source power must be > 0, got {self.power!r}")
+        checks.number("light source x", self.x)
+        checks.number("light source y", self.y)
+        checks.positive("light source power", self.power)
 
 
 @dataclass(frozen=True)
@@ -62,12 +60,9 @@ class LightScanConfig:
     reflectance: float = 0.5
 
     def __post_init__(self):
-        if isinstance(self.samples, bool) or not isinstance(self.samples, (int, np.integer)) or self.samples < 8:
-            raise ValueError(f"samples must be a whole number >= 8 readings per turn, got {self.samples!r}")
+        checks.whole("samples (readings per turn)", self.samples, low=8)
         for name in ("sharpness", "ambient", "noise_sigma", "reflectance"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
-                raise ValueError(f"light scan {name} must be a finite number >= 0, got {v!r}")
+            checks.non_negative(f"light scan {name}", getattr(self, name))
 
     @property
     def angles(self) -> np.ndarray:

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from msslam_teach import seeds
+from msslam_teach import checks, seeds
 from msslam_teach.io.types import Control, RangeScan, Scan
 from msslam_teach.localization.motion import MotionNoise
 from msslam_teach.slam.landmarks import points_to_observations
@@ -67,13 +67,10 @@ class EKFSLAMConfig:
 
     def __post_init__(self):
         for name in ("range_sigma", "bearing_sigma", "gate", "new_gate", "max_range"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
-                raise ValueError(f"ekf_slam.{name} must be a finite number > 0, got {v!r}")
+            checks.positive(f"ekf_slam.{name}", getattr(self, name))
         if self.new_gate < self.gate:
             raise ValueError(f"ekf_slam.new_gate ({self.new_gate!r}) must be >= gate ({self.gate!r})")
-        if self.association not in ("mahalanobis", "known"):
-            raise ValueError(f"ekf_slam.association must be mahalanobis or known, got {self.association!r}")
+        checks.one_of("ekf_slam.association", self.association, ("mahalanobis", "known"))
 
     @property
     def R(self) -> np.ndarray:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from msslam_teach import seeds
+from msslam_teach import checks, seeds
 from msslam_teach.io.types import Control, Reading, Scan
 from msslam_teach.world.geometry import wrap_angle
 
@@ -65,10 +65,8 @@ def point_world(steps: int = 500, landmarks: int = 8, rng=None, radius: float = 
     range_sigma, bearing_sigma : float
         Measurement noise (in, rad).
     """
-    if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or steps < 1:
-        raise ValueError(f"steps must be a whole number >= 1, got {steps!r}")
-    if isinstance(landmarks, bool) or not isinstance(landmarks, (int, np.integer)) or landmarks < 1:
-        raise ValueError(f"landmarks must be a whole number >= 1, got {landmarks!r}")
+    checks.whole("steps", steps, low=1)
+    checks.whole("landmarks", landmarks, low=1)
     rng = seeds.generator(rng)
     ang = np.arange(landmarks) * 2 * np.pi / landmarks + 0.3
     marks = np.column_stack([1.4 * radius * np.cos(ang), 1.4 * radius * np.sin(ang)])

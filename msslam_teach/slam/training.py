@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from msslam_teach import seeds
+from msslam_teach import checks, seeds
 from msslam_teach.io.loop import run as run_method
 from msslam_teach.metrics import trajectory_metrics
 from msslam_teach.sim.config import NoiseConfig, SimConfig
@@ -155,10 +155,8 @@ def draw_training_samples(log: ParticleLog, n: int, rng: np.random.Generator, dr
     steps : (n,) int array
         The step of each sample.
     """
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
-        raise ValueError(f"number of training samples must be a whole number >= 1, got {n!r}")
-    if draw not in DRAWS:
-        raise ValueError(f"draw must be one of {', '.join(DRAWS)}, got {draw!r}")
+    checks.whole("number of training samples", n, low=1)
+    checks.one_of("draw", draw, DRAWS)
     if len(log) == 0:
         raise ValueError(f"the particle log holds no step with a '{log.sensor}' reading to learn from")
     poses = np.stack(log.poses)  # (T, P, 3)
@@ -299,10 +297,8 @@ def check_training_options(draw, likelihood, learned_sigma, learned_floor, laps,
 
     for name, value, allowed in (("draw", draw, DRAWS), ("likelihood", likelihood, JOIST_LIKELIHOODS),
                                  ("drive", drive, TRAINING_DRIVES), ("positions", positions, TRAINING_POSITIONS)):
-        if value not in allowed:
-            raise ValueError(f"{name} must be one of {', '.join(allowed)}, got {value!r}")
-    if isinstance(laps, bool) or not isinstance(laps, (int, np.integer)) or laps < 1:
-        raise ValueError(f"laps must be a whole number >= 1, got {laps!r}")
+        checks.one_of(name, value, allowed)
+    checks.whole("laps", laps, low=1)
     for name, value, ok, want in (("learned_sigma", learned_sigma, lambda v: v > 0, "a number > 0"),
                                   ("learned_floor", learned_floor, lambda v: 0 <= v < 1, "a number in [0, 1)")):
         if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) or not np.isfinite(value) or not ok(value):
