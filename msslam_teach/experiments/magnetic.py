@@ -94,12 +94,23 @@ def world_of(s: Setting, map="default"):
 
 
 def run_setting(s: Setting, seed: int, magnetic: bool, noise: NoiseConfig | None = None, map="default", **kw):
-    """One run of a setting on ``seed``, with or without the magnetometer: the :class:`RunResult`."""
+    """One run of a setting on ``seed``, with or without the magnetometer: the :class:`RunResult`.
+
+    ``noise`` (a :class:`MagneticNoise`) sets the simulated sensors' noise and
+    is handed to the method too, so its models assume the noise the robot
+    really has; by default both are the library's defaults.
+    """
     from msslam_teach.experiments.simulate import simulate_run
 
     sensors = tuple(s.sensors) + (("magnetic",) if magnetic else ())
+    options = dict(s.options)
+    if noise is not None:
+        if s.method == "slam":
+            options["sensor_options"] = {**dict(options.get("sensor_options") or {}), "noise": noise}
+        else:
+            options["noise"] = noise
     return simulate_run(world_of(s, map), sensors, int(seed), s.method, noise or MagneticNoise(), dict(s.failures),
-                        method_options=dict(s.options), **kw)
+                        method_options=options, **kw)
 
 
 @dataclass(frozen=True)
