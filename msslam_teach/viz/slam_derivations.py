@@ -245,7 +245,7 @@ def plot_loop_closure(res: dict, fig=None):
     ax_map.plot(run.estimates[L:, 0], run.estimates[L:, 1], "--", color="tab:blue", lw=1.5, label="lap 2 estimate, map kept")
     ax_map.plot(forgot.estimates[L:, 0], forgot.estimates[L:, 1], ":", color="tab:red", lw=1.8, label="lap 2 estimate, first corners forgotten")
     ep = c["early_positions"]
-    ax_map.plot(ep[:, 0], ep[:, 1], marker="*", ms=14, color="black", ls="none", label="corners mapped in the first steps")
+    ax_map.plot(ep[:, 0], ep[:, 1], marker="X", ms=11, color="black", mec="white", ls="none", label="corners mapped in the first steps")
     for step, marker, label in ((c["first_seen"], "o", f"first seen (step {c['first_seen'] + 1})"),
                                 (c["step"], "s", f"seen again (step {c['step'] + 1})")):
         ax_map.plot(*t[step, :2], marker=marker, ms=9, mfc="none", mec="black", mew=1.6, ls="none", label=label)
