@@ -70,7 +70,7 @@ def plot_field(map="default", readings=None, axes=None):
         share.append(float(np.mean(w > 0.5 * w.max())))
         ax.imshow(w, origin="lower", extent=grid.extent, cmap="Greys", vmin=0, vmax=1)
         plot_map(world, ax=ax, joists=False, corners=False, beacon=False, route=False)
-        ax.set_title(f"likelihood of a {z:g} µT reading: {100 * share[-1]:.0f}% of the floor above half", fontsize=9)
+        ax.set_title(f"likelihood of a {z:g} µT reading: {100 * share[-1]:.1f}% of the floor above half", fontsize=9)
     return fig, axes, {"readings": tuple(readings), "share": tuple(share), "range": (float(b.min()), float(b.max()))}
 
 
@@ -78,7 +78,7 @@ def describe_field(info) -> str:
     z, share = info["readings"], info["share"]
     return (f"Left: the simulated magnetic anomaly over the floor, from {info['range'][0]:.0f} to {info['range'][1]:.0f} µT, blue negative, "
             f"red positive, a few bumps over buried steel and near zero elsewhere, with the walls and the route (dashed). Middle: the likelihood "
-            f"of a {z[0]:g} µT reading, high (dark) on {100 * share[0]:.0f}% of the floor, around a few bumps. Right: the likelihood of a "
+            f"of a {z[0]:g} µT reading, high (dark) on {100 * share[0]:.1f}% of the floor, around a few bumps. Right: the likelihood of a "
             f"{z[1]:g} µT reading, high on {100 * share[1]:.0f}% of the floor: most places share it.")
 
 
