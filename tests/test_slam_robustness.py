@@ -3,10 +3,10 @@
 import numpy as np
 import pytest
 
-from msslam_teach.experiments.simulate import simulate_run
 from msslam_teach.experiments import run_experiment
-from msslam_teach.slam.experiments import FIGURES, KIDNAP
+from msslam_teach.experiments.simulate import simulate_run
 from msslam_teach.localization.kidnap import FeatureMissConfig
+from msslam_teach.slam.experiments import FIGURES, KIDNAP
 from msslam_teach.slam.robustness import failure_metrics, kidnap_outcome
 
 

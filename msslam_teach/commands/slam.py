@@ -13,6 +13,7 @@ do.
 from __future__ import annotations
 
 from msslam_teach.commands._common import (
+    _as_type,
     add_exact_sensors,
     add_fail,
     add_json,
@@ -24,7 +25,6 @@ from msslam_teach.commands._common import (
     emit,
     json_keys,
     note,
-    _as_type,
 )
 
 NAME = "slam"

@@ -45,12 +45,10 @@ def add_arguments(p):
 def run(args) -> int:
     from concurrent.futures import ProcessPoolExecutor
 
-    from msslam_teach.commands._common import map_value, show_progress
+    from msslam_teach.commands._common import map_value, note, show_progress
+    from msslam_teach.errors import user_input
     from msslam_teach.experiments.slam_runs import kidnap_trials, table
     from msslam_teach.slam.experiments import DEFAULT_FUSION
-
-    from msslam_teach.commands._common import note
-    from msslam_teach.errors import user_input
     from msslam_teach.world.builtin import load_map
 
     if args.name == "kidnap":

@@ -24,9 +24,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from msslam_teach.metrics import CONVERGENCE_HOLD, CONVERGENCE_TOLERANCE, CONVERGENCE_WITHIN, converged_index, position_errors
 from msslam_teach.experiments.simulate import simulate_run
 from msslam_teach.experiments.sweep import summarize, sweep
+from msslam_teach.metrics import CONVERGENCE_HOLD, CONVERGENCE_TOLERANCE, CONVERGENCE_WITHIN, converged_index, position_errors
 
 PF_KIDNAP = (32, 48)
 """Book chapter 5's kidnapping: before step 32 the robot is carried to where the route has it at step 48."""

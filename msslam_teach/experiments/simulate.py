@@ -10,8 +10,8 @@ from dataclasses import dataclass, field
 
 from msslam_teach import seeds
 from msslam_teach.experiments.methods import get_method
-from msslam_teach.io.loop import RunResult, run
 from msslam_teach.io.log import LogWriter
+from msslam_teach.io.loop import RunResult, run
 from msslam_teach.io.types import SENSORS
 from msslam_teach.sim.config import NoiseConfig, SimConfig
 from msslam_teach.sim.robot import Simulator

@@ -27,10 +27,11 @@ import itertools
 import os
 from collections import deque
 from concurrent.futures import Executor, ProcessPoolExecutor
+
 import numpy as np
 
 from msslam_teach.errors import UserError
-from msslam_teach.stats import SweepResult, paired_difference, summarize
+from msslam_teach.stats import SweepResult, summarize
 
 MAX_SEEDS = 10_000
 """The most seeds one sweep runs. Table 6.1 takes about 5 s of CPU per seed

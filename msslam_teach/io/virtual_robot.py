@@ -28,6 +28,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from msslam_teach import checks
 from msslam_teach.io.protocol import (
     CONFIG_KEYS,
     ERR_BUSY,
@@ -40,7 +41,6 @@ from msslam_teach.io.protocol import (
     parse_frame,
     readable_seq,
 )
-from msslam_teach import checks
 from msslam_teach.io.source import RobotSource
 from msslam_teach.io.types import Scan
 

@@ -219,9 +219,9 @@ def score_run(experiment: SlamExperiment, estimates, truth, metrics: dict, monit
     """A run's metrics: the trajectory's (``metrics``), and for a failure ``mse_before`` ... ``max_after``,
     for a kidnapping ``detected``, ``steps_to_detect``, ``steps_to_converge``, ``recovered``."""
     out = dict(metrics)
-    for sensor, (first, _last) in experiment.failures.items():
+    if experiment.failures:  # the first failure's step splits the run (Table C.2 has one)
+        first = next(iter(experiment.failures.values()))[0]
         out.update(failure_metrics(estimates, truth, first))
-        break
     if monitor is not None:
         out.update(kidnap_outcome(estimates, truth, experiment.kidnap[0], monitor.detections))
     return out
