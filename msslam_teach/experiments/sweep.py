@@ -31,7 +31,7 @@ from concurrent.futures import Executor, ProcessPoolExecutor
 import numpy as np
 
 from msslam_teach.errors import UserError
-from msslam_teach.stats import SweepResult, summarize
+from msslam_teach.stats import SweepResult, paired_difference, summarize
 
 MAX_SEEDS = 10_000
 """The most seeds one sweep runs. Table 6.1 takes about 5 s of CPU per seed
@@ -146,3 +146,6 @@ def sweep(task, seeds, executor: Executor | str | None = None, progress: bool = 
     keys = metrics or [k for k, v in rows[0].items() if k != "seed" and isinstance(v, (int, float)) and not isinstance(v, bool)]
     summary = {k: summarize([row[k] for row in rows]) for k in keys}
     return SweepResult(seeds=seeds, rows=rows, summary=summary)
+
+
+__all__ = ["MAX_SEEDS", "SweepResult", "check_seed_count", "default_executor", "paired_difference", "seed_list", "summarize", "sweep"]
