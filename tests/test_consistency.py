@@ -12,7 +12,7 @@ SIGMA = np.diag([2.0, 1.5, 0.08])  # in, in, rad: a pose uncertainty like the ro
 COV = SIGMA @ np.array([[1.0, 0.4, 0.0], [0.4, 1.0, 0.3], [0.0, 0.3, 1.0]]) @ SIGMA
 
 
-def _runs(shrink: float, runs: int = 200, steps: int = 30, particles: int = 400, seed: int = 0):
+def _runs(shrink: float, runs: int = 200, steps: int = 30, particles: int = 200, seed: int = 0):
     """``runs`` × ``steps`` filters whose error is drawn from COV and whose cloud is drawn from ``shrink² COV`` about the estimate.
 
     The true heading sits next to ±π, so the cloud straddles the wrap.
@@ -38,7 +38,7 @@ def honest():
 def test_a_consistent_gaussian_cloud_passes_its_band(honest):
     rows = [{"nees": n} for n in honest["nees"]]
     check = nees_consistency(rows)
-    assert check.inside >= 0.85  # about 95% of the steps, less a little for the sample covariance of 400 particles
+    assert check.inside >= 0.85  # about 95% of the steps, less a little for the sample covariance of 200 particles
     assert check.overall_lo <= check.overall <= check.overall_hi
     assert abs(check.overall - 3.0) < 0.15
     pos = nees_consistency([{"nees_position": n} for n in honest["nees_position"]], key="nees_position")
@@ -133,3 +133,25 @@ def test_the_tasks_run_the_tables_runs():
         assert n.shape == (64,) and np.all(n > 0)
         assert np.all(np.array(r["nees_position"]) <= n + 1e-9)  # dropping a dimension cannot raise eᵀΣ⁻¹e
         assert 1 <= r["distinct"] <= 100
+
+
+def test_the_results_page_table_of_both_filters():
+    """rp.nees_table: one row per Table 6.1 configuration and filter, the numbers of the checks it is given."""
+    from msslam_teach.experiments import results as rp
+    from msslam_teach.experiments import thesis_values as tv
+    from msslam_teach.experiments.sweep import summarize
+
+    honest = nees_consistency([{"nees": [3.0, 3.1, 2.9, 40.0]} for _ in range(20)])
+    collapsed = nees_consistency([{"nees": [3.0, np.inf, 3.0, 3.0]} for _ in range(20)])
+    pos = nees_consistency([{"nees_position": [2.0, 2.0, 2.0, 2.0]} for _ in range(20)], key="nees_position")
+    cell = {"pose": honest, "position": pos, "mse": summarize([1.0, 2.0, 3.0]), "max_error": summarize([1.0, 2.0]), "distinct": summarize([10.0, 30.0, 20.0])}
+    nees = {m: {k: dict(cell) for k in tv.TABLES["6.1"]} for m in rp.NEES_FILTERS}
+    nees["slam"]["all"] = dict(cell, pose=collapsed)
+    header, rows = rp.nees_table(nees)
+    assert len(rows) == 2 * len(tv.TABLES["6.1"]) and all(len(r) == len(header) for r in rows)
+    first = rows[0]
+    assert first[:3] == [tv.TABLES["6.1"]["none"]["mse"].row, rp.NEES_FILTERS["pf"], "2.00 [−0.48, 4.48]"]
+    assert first[3] == rp.fmt(np.mean([3.0, 3.1, 2.9, 40.0]), 2) and first[4] == "75%" and first[5] == "25%"
+    assert first[6] == "2.00" and first[7] == "100%" and first[8] == "20"
+    last = rows[-1]
+    assert last[1] == rp.NEES_FILTERS["slam"] and last[3] == "∞" and last[4] == "75%" and last[5] == "25%"

@@ -6,7 +6,11 @@ seeds, on one process pool: Tables 6.1, C.1 and C.2
 Ch. 4 (:mod:`msslam_teach.learning.experiments`), the unknown start and the
 kidnapped robot (:mod:`msslam_teach.experiments.recovery`,
 :func:`msslam_teach.slam.experiments.kidnap_trials`) and Fig. 6.13
-(:func:`msslam_teach.experiments.slam_runs.compare_rerun_designs`). The ``*_table``
+(:func:`msslam_teach.experiments.slam_runs.compare_rerun_designs`), and the NEES of
+the particle filter's and FastSLAM's clouds (:func:`nees_rows`,
+:mod:`msslam_teach.experiments.consistency`). FastSLAM's landmark weight
+before and after its Gaussian normaliser is a recorded comparison
+(:func:`record_weight_comparison`, :data:`WEIGHT_RECORD`). The ``*_table``
 functions set each result beside the thesis' own
 (:mod:`msslam_teach.experiments.thesis_values`) as ``(header, rows)``, and
 :func:`html_table` renders them.
@@ -21,6 +25,7 @@ from __future__ import annotations
 import html
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -492,6 +497,216 @@ class DriftTask:
 
 
 # ---------------------------------------------------------------------------
+# is each filter's spread its error? NEES of the particle clouds (Gaussian-filters chapter)
+# ---------------------------------------------------------------------------
+
+NEES_FILTERS = {"pf": "particle filter (chapter 5)", "slam": "FastSLAM (Table 6.1)"}
+"""The filters whose clouds the NEES table tests, on every sensor configuration of Table 6.1."""
+
+
+def nees_rows(seeds=20, executor=None) -> dict:
+    """Every Table 6.1 configuration under both filters of :data:`NEES_FILTERS`, with the NEES of its cloud at every step.
+
+    Each run is a :class:`~msslam_teach.experiments.consistency.CloudNeesTask`
+    (FastSLAM's is the Table 6.1 run of the same seed). Returns
+    ``{filter: {row: {"pose", "position": ConsistencyCheck, "mse", "max_error", "distinct": summary}}}``;
+    the checks are :func:`~msslam_teach.experiments.consistency.nees_consistency`
+    over the seeds (3 and 2 degrees of freedom).
+    """
+    from msslam_teach.experiments.consistency import CloudNeesTask, nees_consistency
+    from msslam_teach.experiments.sweep import sweep
+    from msslam_teach.slam.experiments import get_table
+
+    seed_list = list(range(int(seeds))) if isinstance(seeds, (int, np.integer)) else [int(x) for x in seeds]
+    out = {}
+    for method in NEES_FILTERS:
+        out[method] = {}
+        for exp in get_table("6.1"):
+            res = sweep(CloudNeesTask(method, exp.sensors), seed_list, executor=executor, metrics=["mse", "max_error", "distinct"])
+            out[method][exp.name] = {"pose": nees_consistency(res.rows, "nees"), "position": nees_consistency(res.rows, "nees_position"),
+                                     **{k: res.summary[k] for k in ("mse", "max_error", "distinct")}}
+    return out
+
+
+def _nees_cell(value: float) -> str:
+    return "∞" if value == np.inf else fmt(value, 2)
+
+
+def nees_table(nees: dict):
+    """The NEES of both filters' clouds on every Table 6.1 configuration: ``(header, rows)``.
+
+    Per row: the MSE; the NEES of the pose (3 degrees of freedom, 3 when the
+    cloud's spread is its error) averaged over seeds and steps; the share of
+    steps whose average over the seeds is inside its 95% band, and above it
+    (over-confident); the same for the position alone (expected 2); and the
+    fewest distinct particles a cloud kept (the median over seeds).
+    """
+    header = ["configuration", "filter", "MSE (in²)", "NEES of the pose (expected 3)", "steps inside the 95% band", "steps above it",
+              "NEES of the position (expected 2)", "steps inside", "fewest distinct particles (median)"]
+    rows = []
+    labels = {k: v["mse"].row for k, v in tv.TABLES["6.1"].items()}
+    for name in tv.TABLES["6.1"]:
+        for method, label in NEES_FILTERS.items():
+            r = nees[method][name]
+            pose, pos = r["pose"], r["position"]
+            rows.append([labels[name], label, fmt_interval(r["mse"], 2), _nees_cell(pose.overall), f"{100 * pose.inside:.0f}%", f"{100 * pose.above:.0f}%",
+                         _nees_cell(pos.overall), f"{100 * pos.inside:.0f}%", f"{r['distinct']['median']:.0f}"])
+    return header, rows
+
+
+# ---------------------------------------------------------------------------
+# the FastSLAM weight before and after its Gaussian normaliser (a recorded comparison)
+# ---------------------------------------------------------------------------
+
+WEIGHT_RECORD = Path(__file__).with_name("weight_before_after.json")
+"""Table 6.1, C.2 and the FastSLAM kidnap over the same seeds under the landmark weight without and with
+its normaliser, recorded by :func:`record_weight_comparison` (the side without it is an older commit of
+the library, which this one cannot rerun)."""
+
+WEIGHT_METRICS = {"6.1": ("mse", "max_error"), "C.2": ("mse_before", "mse_after")}
+KIDNAP_METRICS = ("recovered", "steps_to_converge", "mse")
+
+
+def weight_side(results: dict) -> dict:
+    """The per-seed numbers the weight comparison keeps, from one library's results.
+
+    ``results`` has ``"6.1"`` and ``"C.2"`` (:func:`~msslam_teach.slam.experiments.table`)
+    and ``"slam_kidnap"`` (:func:`~msslam_teach.slam.experiments.kidnap_trials`),
+    all over the same seeds.
+    """
+    out = {"seeds": list(results["6.1"]["config"]["seeds"])}
+    for name, metrics in WEIGHT_METRICS.items():
+        if list(results[name]["config"]["seeds"]) != out["seeds"]:
+            raise ValueError(f"Table {name} ran on other seeds than Table 6.1")
+        out[name] = {row: {m: [float(v) for v in r["values"][m]] for m in metrics} for row, r in results[name]["rows"].items()}
+    kid = results["slam_kidnap"]
+    if [int(r["seed"]) for r in kid["rows"]] != out["seeds"]:
+        raise ValueError("the kidnap trials ran on other seeds than Table 6.1")
+    out["kidnap"] = {m: [float(r[m]) for r in kid["rows"]] for m in KIDNAP_METRICS}
+    return out
+
+
+def run_weight_side(seeds=20, executor=None) -> dict:
+    """:func:`weight_side` of this library: Table 6.1, C.2 and the FastSLAM kidnap on ``seeds``."""
+    from msslam_teach.experiments.slam_runs import kidnap_trials, table
+
+    return weight_side({"6.1": table("6.1", seeds, executor=executor), "C.2": table("C.2", seeds, executor=executor),
+                        "slam_kidnap": kidnap_trials(seeds, executor=executor)})
+
+
+_SIDE_SCRIPT = """
+import json, sys
+from concurrent.futures import ProcessPoolExecutor
+
+import msslam_teach
+try:
+    from msslam_teach.experiments.slam_runs import kidnap_trials, table
+except ImportError:  # a library from before the runner was merged
+    from msslam_teach.slam.experiments import kidnap_trials, table
+
+seeds, workers = json.loads(sys.argv[1]), int(sys.argv[2])
+with ProcessPoolExecutor(workers) as pool:
+    out = {"6.1": table("6.1", seeds, executor=pool), "C.2": table("C.2", seeds, executor=pool), "slam_kidnap": kidnap_trials(seeds, executor=pool)}
+out["file"] = msslam_teach.__file__
+json.dump(out, sys.stdout, default=lambda o: o.item() if hasattr(o, "item") else str(o))
+"""
+"""One side of the weight comparison, run by a fresh interpreter that imports the library from its checkout.
+It uses only what both versions have (``table`` and ``kidnap_trials``)."""
+
+
+def _checkout_commit(root) -> dict:
+    """The commit of the checkout at ``root`` and whether its library files differ from it."""
+    import subprocess
+
+    def git(*args):
+        return subprocess.run(["git", "-C", str(root), *args], capture_output=True, text=True)
+
+    head = git("rev-parse", "HEAD")
+    if head.returncode != 0:
+        raise ValueError(f"{root} is not a git checkout of the library: cannot record which commit it is")
+    return {"commit": head.stdout.strip(), "modified": git("diff", "--quiet", "HEAD", "--", "msslam_teach").returncode != 0}
+
+
+def record_weight_comparison(before_checkout, path=WEIGHT_RECORD, seeds=20, after_checkout=None, workers: int = 2) -> Path:
+    """Run Table 6.1, C.2 and the FastSLAM kidnap under two versions of the library at once and write both to ``path`` (JSON).
+
+    ``before_checkout`` is a checkout of the library without the normaliser
+    (``git worktree add ../before bb21783``); ``after_checkout`` one with it
+    (default: this library's own checkout). Each side runs in a fresh
+    interpreter importing the library from its checkout (``PYTHONPATH``),
+    with ``workers // 2`` worker processes, both at the same time; each
+    side's commit, and whether its library files differed from it, is
+    recorded. Returns the path.
+    """
+    import json
+    import os
+    import subprocess
+    import sys
+
+    from msslam_teach.experiments.sweep import seed_list
+
+    seeds = seed_list(seeds)
+    if after_checkout is None:
+        after_checkout = Path(__file__).resolve().parent.parent.parent
+    roots = {"before": Path(before_checkout).resolve(), "after": Path(after_checkout).resolve()}
+    where = {side: _checkout_commit(root) for side, root in roots.items()}
+    each = str(max(1, int(workers) // 2))
+    procs = {side: subprocess.Popen([sys.executable, "-c", _SIDE_SCRIPT, json.dumps(seeds), each], stdout=subprocess.PIPE, cwd=str(root),
+                                    env={**os.environ, "PYTHONPATH": str(root)}, text=True)
+             for side, root in roots.items()}
+    sides = {}
+    for side, proc in procs.items():
+        out, _ = proc.communicate()
+        if proc.returncode != 0:
+            raise RuntimeError(f"the {side} side ({roots[side]}) failed with exit code {proc.returncode}")
+        results = json.loads(out)
+        if not Path(results["file"]).resolve().is_relative_to(roots[side]):
+            raise RuntimeError(f"the {side} side imported the library from {results['file']}, not from {roots[side]}")
+        sides[side] = weight_side(results)
+    weights = {"before": "exp(-nu^T S^-1 nu / 2); an unexplained observation exp(-gate/2)",
+               "after": "N(nu; 0, S) = |2 pi S|^(-1/2) exp(-nu^T S^-1 nu / 2); an unexplained observation exp(-gate/2) |2 pi R|^(-1/2)"}
+    record = {"what": "FastSLAM's landmark weight without (before) and with (after) its Gaussian normaliser: per seed, MSE in in², errors in in",
+              **{side: {"weight": weights[side], **where[side], **sides[side]} for side in ("before", "after")}}
+    Path(path).write_text(json.dumps(record, indent=1) + "\n")
+    return Path(path)
+
+
+def load_weight_record(path=WEIGHT_RECORD) -> dict:
+    """The recorded weight comparison, checked: both sides on the same seeds, rows and metrics."""
+    import json
+
+    record = json.loads(Path(path).read_text())
+    b, a = record["before"], record["after"]
+    if b["seeds"] != a["seeds"]:
+        raise ValueError(f"{path}: the two sides ran on different seeds")
+    for name in WEIGHT_METRICS:
+        if set(b[name]) != set(a[name]):
+            raise ValueError(f"{path}: Table {name} has rows {sorted(b[name])} before and {sorted(a[name])} after")
+    return record
+
+
+def weight_table(record: dict, name: str = "6.1"):
+    """Table ``name`` (6.1 or C.2) before and after the normaliser, paired by seed: ``(header, rows)``."""
+    if name not in WEIGHT_METRICS:
+        raise ValueError(f"the weight comparison has Tables {', '.join(WEIGHT_METRICS)}, not {name!r}")
+    from msslam_teach.experiments.sweep import summarize
+
+    metric = WEIGHT_METRICS[name][0 if name == "6.1" else 1]
+    unit = {"mse": "MSE (in²)", "mse_after": "MSE after the IR fails (in²)"}[metric]
+    header = ["configuration", f"{unit}, without the normaliser", "with it", "with − without, paired [95% CI]", "seeds lower with it", "seeds unchanged"]
+    rows = []
+    # Table C.2 prints its metrics as rows and its configurations as columns
+    labels = {k: getattr(v[next(iter(v))], "row" if name == "6.1" else "column") for k, v in tv.TABLES[name].items()}
+    for row in record["after"][name]:
+        b, a = np.asarray(record["before"][name][row][metric]), np.asarray(record["after"][name][row][metric])
+        d = paired_difference(a, b)
+        rows.append([labels.get(row, row), fmt_interval(summarize(b), 2), fmt_interval(summarize(a), 2),
+                     "0 (the same runs)" if np.array_equal(a, b) else fmt_interval(d, 2, signed=True),
+                     _count(int(np.sum(a < b)), a.size), _count(int(np.sum(a == b)), a.size)])
+    return header, rows
+
+
+# ---------------------------------------------------------------------------
 # running it all
 # ---------------------------------------------------------------------------
 
@@ -545,7 +760,8 @@ def compute(seeds: int = 20, joist_seeds: int = 1, learned_seeds: int = 1, execu
         ``"6.1"``, ``"C.2"`` (:func:`~msslam_teach.slam.experiments.table`),
         ``thesis_rules`` (:func:`thesis_rules_rows` of :data:`THESIS_RULES_ROWS`), ``drift``
         (:class:`DriftTask` over the steps after the C.2 failure),
-        ``slam_kidnap``, ``unknown_start``, ``pf_kidnap``, ``joist``
+        ``slam_kidnap``, ``unknown_start``, ``pf_kidnap``, ``nees``
+        (:func:`nees_rows`: both filters' clouds on Table 6.1's configurations), ``joist``
         (figure -> summary), ``learned_map``
         (:func:`~msslam_teach.experiments.slam_runs.compare_rerun_designs`),
         ``seconds`` (when each part was done, from the start, and
@@ -592,6 +808,7 @@ def compute(seeds: int = 20, joist_seeds: int = 1, learned_seeds: int = 1, execu
         ("slam_kidnap", timed("slam_kidnap", slam_kidnap_trials, n, executor=pool)),
         ("unknown_start", timed("unknown_start", unknown_start_trials, n, executor=pool)),
         ("pf_kidnap", timed("pf_kidnap", kidnap_trials, n, executor=pool)),
+        ("nees", timed("nees", nees_rows, n, executor=pool)),
     ]
     try:
         pool.submit(int).result()  # start the workers before any thread exists
@@ -615,6 +832,7 @@ def compute(seeds: int = 20, joist_seeds: int = 1, learned_seeds: int = 1, execu
     return out
 
 
-__all__ = ["JOIST_FIGURES", "THESIS_RULES", "THESIS_RULES_ROWS", "DriftTask", "JoistAccuracyTask", "c2_ratio", "c2_table", "claim_difference", "claim_verdict",
+__all__ = ["NEES_FILTERS", "WEIGHT_RECORD", "load_weight_record", "nees_rows", "nees_table", "record_weight_comparison", "run_weight_side", "weight_side",
+           "weight_table", "JOIST_FIGURES", "THESIS_RULES", "THESIS_RULES_ROWS", "DriftTask", "JoistAccuracyTask", "c2_ratio", "c2_table", "claim_difference", "claim_verdict",
            "claims_table", "compute", "error_table", "rules_table", "fmt", "fmt_interval", "html_table", "in_interval", "joist_differences", "joist_readings", "joist_score",
            "figure_seeds", "joist_table", "joist_verdict", "learned_map_table", "recovery_table", "seeds_below", "thesis_rules_rows"]
