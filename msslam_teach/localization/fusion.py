@@ -88,7 +88,13 @@ def check_weights(weights, names=None) -> dict:
 
 
 def _check(values, rule, normalize, log_input):
-    """The sensors with an opinion somewhere, as ``(names, arrays)``, all of one shape."""
+    """The sensors with an opinion somewhere: ``(names, arrays, full, shape)``, ``full[i]`` when sensor ``i`` has no NaN.
+
+    One reduction per sensor (the hot path of the particle filter): the
+    minimum of likelihoods (NaN and negatives show in it), the maximum of
+    log-likelihoods (NaN and ``+inf``); an infinite likelihood is caught on
+    the fused result (:func:`_infinite`).
+    """
     if rule not in RULES:
         raise ValueError(f"fusion rule {rule!r} is not known; expected one of {', '.join(RULES)}")
     if normalize not in NORMALIZE:
@@ -97,8 +103,7 @@ def _check(values, rule, normalize, log_input):
         raise ValueError(f"fusion needs a dict {{sensor: array}}, got {type(values).__name__}")
     if not values:
         raise ValueError("fusion needs at least one sensor's values")
-    what = "log-likelihoods" if log_input else "likelihoods"
-    names, arrays, shape = [], [], None
+    names, arrays, full, shape = [], [], [], None
     for name, v in values.items():
         a = v if type(v) is np.ndarray and v.dtype == np.float64 else np.asarray(v, dtype=float)
         if shape is None:
@@ -107,44 +112,60 @@ def _check(values, rule, normalize, log_input):
             raise ValueError(f"map of sensor '{name}' has shape {a.shape}, the others {shape}")
         if a.size == 0:
             raise ValueError(f"map of sensor '{name}' has zero cells")
-        hi = a.max()
-        if hi != hi:  # some NaN
+        edge = a.max() if log_input else a.min()
+        complete = edge == edge  # False: some NaN
+        if not complete:
             if np.isnan(a).all():
                 continue  # no opinion anywhere
-            lo, hi = np.nanmin(a), np.nanmax(a)
-        else:
-            lo = a.min()
-        if not log_input and lo < 0:
-            raise ValueError(f"map of sensor '{name}' has negative likelihoods (min {lo!r}); likelihoods must be >= 0")
-        if hi == np.inf:
-            raise ValueError(f"map of sensor '{name}' has infinite {what}; expected likelihoods >= 0 (log <= finite)")
+            edge = np.nanmax(a) if log_input else np.nanmin(a)
+        if log_input and edge == np.inf:
+            raise ValueError(f"map of sensor '{name}' has infinite log-likelihoods; expected likelihoods >= 0 (log <= finite)")
+        if not log_input and edge < 0:
+            raise ValueError(f"map of sensor '{name}' has negative likelihoods (min {edge!r}); likelihoods must be >= 0")
         names.append(str(name))
         arrays.append(a)
-    return names, arrays, shape
+        full.append(bool(complete))
+    return names, arrays, full, shape
+
+
+def _infinite(values, log_input, top) -> None:
+    """``ValueError`` naming the sensor with an infinite likelihood, when the fused result's ``top`` is ``+inf``."""
+    if top == np.inf and not log_input:
+        for name, v in values.items():
+            if np.any(np.asarray(v, dtype=float) == np.inf):
+                raise ValueError(f"map of sensor '{name}' has infinite likelihoods; expected likelihoods >= 0 (log <= finite)")
 
 
 def _fused(values, rule, weights, normalize, log_input):
-    """``(value, is_log, opinion)``: the fused value (log for ``product``, linear otherwise) and where any sensor spoke."""
-    names, arrays, shape = _check(values, rule, normalize, log_input)
-    table = check_weights(weights, names) if rule in TABLE_RULES else dict.fromkeys(names, 1.0)
-    keep = [i for i, n in enumerate(names) if table[n] > 0 or rule not in TABLE_RULES]
-    names, arrays = [names[i] for i in keep], [arrays[i] for i in keep]
+    """``(value, is_log, opinion)``: the fused value (log for ``product``, linear otherwise) and where any
+    sensor spoke (None: everywhere)."""
+    names, arrays, full, shape = _check(values, rule, normalize, log_input)
+    if rule in TABLE_RULES and weights:
+        table = check_weights(weights, names)
+        keep = [i for i, n in enumerate(names) if table[n] > 0]  # weight 0: switched off
+        names, arrays, full = [names[i] for i in keep], [arrays[i] for i in keep], [full[i] for i in keep]
+    else:
+        table = dict.fromkeys(names, 1.0)
     if not arrays:
         return np.full(shape, np.nan), rule == "product", np.zeros(shape, dtype=bool)
     if rule == "product":
-        out = np.zeros(shape)
-        opinion = None
+        out, opinion, everywhere = None, None, False
         with np.errstate(divide="ignore", invalid="ignore"):
-            for name, a in zip(names, arrays):  # a handful of sensors, each over every cell or particle
+            for name, a, complete in zip(names, arrays, full):  # a handful of sensors, each over every cell or particle
                 la = a if log_input else np.log(a)
-                ok = ~np.isnan(a)
-                if ok.all():
-                    out += la * table[name]
-                    opinion = ok
+                c = table[name]
+                if complete:
+                    term = la if c == 1.0 else la * c
+                    everywhere = True
                 else:
-                    out += np.where(ok, la * table[name], 0.0)
+                    ok = ~np.isnan(a)
+                    term = np.where(ok, la * c, 0.0)
                     opinion = ok if opinion is None else opinion | ok
-        return out, True, opinion
+                if out is None:
+                    out = term + 0.0  # a new array (0 + x, as a sum started at 0 would give)
+                else:
+                    out += term
+        return out, True, None if everywhere else opinion
     stack = np.stack(arrays)  # (S, ...)
     has = ~np.isnan(stack)
     if log_input:
@@ -160,7 +181,7 @@ def _fused(values, rule, weights, normalize, log_input):
         lin = stack
     if rule == "weighted":
         lin = lin * np.array([table[n] for n in names]).reshape((-1,) + (1,) * len(shape))
-    opinion = has.any(axis=0)
+    opinion = None if all(full) else has.any(axis=0)
     if rule in ("sum", "weighted"):
         val = np.nansum(lin, axis=0)
     elif rule == "mean":
@@ -208,10 +229,11 @@ def fuse(values: dict, rule: str = "product", weights=None, normalize: str = "no
         different shapes, an array of zero cells, no sensor at all.
     """
     val, is_log, opinion = _fused(values, rule, weights, normalize, log_input)
+    top = val.max() if opinion is None else np.max(val, where=opinion, initial=-np.inf)
+    _infinite(values, log_input, top)
     if is_log:  # the product: scaled so that its largest value is 1, so it cannot underflow
-        top = np.max(val, where=opinion, initial=-np.inf)
         val = np.exp(val - (top if np.isfinite(top) else 0.0))
-    return np.where(opinion, val, np.nan)
+    return val if opinion is None else np.where(opinion, val, np.nan)
 
 
 def fuse_log(values: dict, rule: str = "product", weights=None, normalize: str = "none", log_input: bool = False) -> np.ndarray:
@@ -221,10 +243,12 @@ def fuse_log(values: dict, rule: str = "product", weights=None, normalize: str =
     many sharp sensors are multiplied.
     """
     val, is_log, opinion = _fused(values, rule, weights, normalize, log_input)
+    if not log_input:
+        _infinite(values, log_input, val.max() if opinion is None else np.max(val, where=opinion, initial=-np.inf))
     if not is_log:
         with np.errstate(divide="ignore"):
-            val = np.log(np.where(opinion, val, 1.0))
-    return np.where(opinion, val, np.nan)
+            val = np.log(val if opinion is None else np.where(opinion, val, 1.0))
+    return val if opinion is None else np.where(opinion, val, np.nan)
 
 
 def map_sharpness(m: np.ndarray) -> float:
