@@ -58,7 +58,7 @@ def _check_frame(fr) -> Frame:
 # -- the grids ---------------------------------------------------------------------------
 @pytest.mark.parametrize("make, names, sizes", [
     (sb.slam_twin, ["ir", "joist", "light", "fusion", "particles"], [2, 2, 2, 2, 3]),
-    (sb.fusion_twin, ["fusion", "normalize", "light_weight"], [4, 2, 3]),
+    (sb.fusion_twin, ["fusion", "normalize", "light_weight"], [5, 2, 3]),
     (sb.failure_twin, ["joist", "light", "recover_step"], [2, 2, 3]),
     (sb.kidnap_twin, ["threshold", "consecutive", "rule"], [3, 3, 2]),
 ])

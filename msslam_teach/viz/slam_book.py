@@ -2028,7 +2028,7 @@ def fusion_frame(fusion: str = "sum", normalize: str = "max", light_weight: floa
 
 
 def fusion_twin():
-    """The twin of :func:`fusion_panel`: the four rules × both normalizations × light weight 0, 1, 3 (24 frames)."""
+    """The twin of :func:`fusion_panel`: the five rules × both normalizations × light weight 0, 1, 3 (30 frames)."""
     from msslam_teach.localization.fusion import NORMALIZE, RULES
     from msslam_teach.viz.twin import Twin, select, slider
 
@@ -2038,7 +2038,7 @@ def fusion_twin():
          slider("light_weight", (0.0, 1.0, 3.0), "light weight", default=1.0)],
         fixed={"ir_weight": 1.0, "joist_weight": 1.0},
         title="Fusing the sensors' weights",
-        jobs=1,  # 24 bar charts draw in a few seconds here, sooner than a process pool starts
+        jobs=1,  # 30 bar charts draw in a few seconds here, sooner than a process pool starts
     )
 
 
