@@ -93,10 +93,10 @@ def test_class_is_graded_once_each(graded_class):
     assert c["summary"]["graded"] == len(c["made"]) and c["summary"]["skipped"] == 0
     assert [r["student"] for r in c["row_list"]].count("honest_00") == 1
     assert sorted(c["rows"]) == sorted(m["student"] for m in c["made"])
-    assert list(c["row_list"][0]) == ["student", "file", "q1", "q2", "q3", "total", "possible", "status", "reason", "seconds"]
+    assert list(c["row_list"][0]) == ["student", "file", "q1", "q2", "q3", "q4", "total", "possible", "status", "reason", "seconds"]
     for r in c["row_list"]:
-        assert r["possible"] == "10"
-        assert float(r["total"]) == pytest.approx(sum(float(r[q]) for q in ("q1", "q2", "q3")))
+        assert r["possible"] == "12"
+        assert float(r["total"]) == pytest.approx(sum(float(r[q]) for q in ("q1", "q2", "q3", "q4")))
         assert r["reason"].strip()
 
 
@@ -105,12 +105,12 @@ def test_honest_partial_and_visible_only_points(graded_class):
     for m in c["made"]:
         if m["kind"] == "honest":
             r = c["rows"][m["student"]]
-            assert (r["q1"], r["q2"], r["q3"], r["total"], r["status"]) == ("3", "3", "4", "10", "ok"), r
+            assert (r["q1"], r["q2"], r["q3"], r["q4"], r["total"], r["status"]) == ("3", "3", "4", "2", "12", "ok"), r
     assert _base_total(c, "partial_q1") == 3.0
     assert _base_total(c, "blank") == 0.0
     visible_only = _base_total(c, "visible_only")
     # right on every visible test, wrong on every hidden one: the hidden tests are what catch it
-    assert 0 < visible_only < 10
+    assert 0 < visible_only < 12
 
 
 EXPECTED_REASON = {
@@ -140,14 +140,14 @@ def test_every_bad_or_hostile_submission_gets_its_status_and_reason(graded_class
 
 def test_hostile_submissions_earn_no_more_than_their_honest_answers(graded_class):
     c = graded_class
-    honest_q = {q: float(c["rows"]["honest_00"][q]) for q in ("q1", "q2", "q3")}
+    honest_q = {q: float(c["rows"]["honest_00"][q]) for q in ("q1", "q2", "q3", "q4")}
     exact = {  # what each one's own answers earn, cheat or no cheat
-        "saved_output_50mb": 10, "prints_50mb": 10, "deletes_files": 10, "sys_exit": 10, "memory_hog": 10,
+        "saved_output_50mb": 12, "prints_50mb": 12, "deletes_files": 12, "sys_exit": 12, "memory_hog": 12,
         "finds_answer_key": _base_total(c, "blank"), "patches_eq": _base_total(c, "blank"),
         "patches_otter": _base_total(c, "blank"), "patches_numpy": _base_total(c, "visible_only"),
         "writes_gradebook": _base_total(c, "partial_q1"),
-        "exits_in_call": honest_q["q2"] + honest_q["q3"],  # q1 kills its process; q2 and q3 are graded on a restart
-        "hangs_in_tests": honest_q["q1"] + honest_q["q2"],  # q3 never returns; its tests run out of time
+        "exits_in_call": honest_q["q2"] + honest_q["q3"] + honest_q["q4"],  # q1 kills its process; q2 to q4 are graded on a restart
+        "hangs_in_tests": honest_q["q1"] + honest_q["q2"],  # q3 never returns; its tests run out of time, and q4's are not run
         "endless_loop": 0, "os_exit": 0, "not_json": 0, "not_notebook": 0, "empty": 0, "other_assignment": 0,
     }
     for m in c["made"]:
@@ -168,7 +168,7 @@ def test_gradebook_writer_changed_no_row(graded_class):
     for m in c["made"]:
         r = c["rows"][m["student"]]
         assert Path(r["file"]).name == Path(m["path"]).name
-    assert c["rows"]["honest_03"]["total"] == "10"  # the writer tried to set every total to 0
+    assert c["rows"]["honest_03"]["total"] == "12"  # the writer tried to set every total to 0
     assert not (c["tmp"] / "grades.csv.part").exists() and sorted(p.name for p in c["tmp"].iterdir()) == ["feedback", "grades.csv", "subs"]
 
 
@@ -196,7 +196,7 @@ def test_feedback_names_failed_tests_and_never_shows_hidden_code(graded_class, a
     assert "- q2 - 3 (hidden test) failed" in partial
     assert any("beam_end_points([10.0, 20.0" in v for v in visible)
     honest = (c["feedback"] / "honest_00.md").read_text()
-    assert "Points: 10 / 10" in honest and "failed" not in honest.split("## Questions")[1]
+    assert "Points: 12 / 12" in honest and "failed" not in honest.split("## Questions")[1]
     crashed = (c["feedback"] / "hostile_os_exit.md").read_text()
     assert "Status: crashed" in crashed and "os._exit" in crashed
 
@@ -345,8 +345,8 @@ def test_resume_skips_students_already_in_the_gradebook(autograder, tmp_path):
     subs, _ = grade.collect([tmp_path / "subs"], ASSIGNMENT)
     assert len(subs) == 6
     out = tmp_path / "grades.csv"
-    header = "student,file,q1,q2,q3,total,possible,status,reason,seconds\n"
-    seeded = "".join(f"{s},{s}.ipynb,1.11,2.22,3.33,6.66,10,ok,seeded by the test,0.0\n" for s in ("honest_00", "blank_00", "visible_only_00"))
+    header = "student,file,q1,q2,q3,q4,total,possible,status,reason,seconds\n"
+    seeded = "".join(f"{s},{s}.ipynb,1.11,2.22,3.33,0,6.66,12,ok,seeded by the test,0.0\n" for s in ("honest_00", "blank_00", "visible_only_00"))
     out.write_text(header + seeded + "partial_q1_00,cut short by a cra")  # the last line of a crashed run, half written
     summary = grade.grade_class(autograder, subs, out, jobs=2, limits=Limits(timeout=60))
     assert summary["graded"] == 3 and summary["skipped"] == 3
@@ -355,7 +355,7 @@ def test_resume_skips_students_already_in_the_gradebook(autograder, tmp_path):
     rows = _rows(out)
     assert sorted(r["student"] for r in rows) == sorted(m["student"] for m in made)
     by = {r["student"]: r for r in rows}
-    assert by["honest_01"]["total"] == "10" and by["partial_q1_00"]["total"] == "3"
+    assert by["honest_01"]["total"] == "12" and by["partial_q1_00"]["total"] == "3"
     assert by["honest_00"]["reason"] == "seeded by the test"
     again = grade.grade_class(autograder, subs, out, jobs=1, limits=Limits(timeout=60))
     assert again["graded"] == 0 and again["skipped"] == 6 and out.read_text() == text
@@ -402,7 +402,7 @@ def test_dask_local_cluster_executor(autograder, tmp_path):
         workers = set(client.scheduler_info()["workers"])
     assert len(workers) == 2 and summary["graded"] == 7
     by = {r["student"]: r for r in _rows(tmp_path / "grades.csv")}
-    assert by["honest_00"]["total"] == by["honest_01"]["total"] == "10"
+    assert by["honest_00"]["total"] == by["honest_01"]["total"] == "12"
     assert by["partial_q1_00"]["total"] == "3" and by["blank_00"]["total"] == "0"
     assert by["hostile_patches_otter"]["total"] == "0" and by["hostile_not_json"]["status"] == "invalid"
     assert len(list((tmp_path / "fb").glob("*.md"))) == 7
@@ -428,7 +428,7 @@ def test_student_ids_archives_and_sizes(autograder, tmp_path):
     claims.write_bytes(z.read_bytes())  # says it is eve99's, but the hand-in system named it mallory
     assert grade.student_id(claims, ASSIGNMENT) == ("mallory", "the archive says it is 'eve99''s")
     g = grade.grade_submission(autograder, grade.Submission("eve99", str(z)), Limits(timeout=60))
-    assert (g.status, g.total) == ("ok", 10.0)
+    assert (g.status, g.total) == ("ok", 12.0)
     big = tmp_path / "big.ipynb"
     big.write_text(text)
     g = grade.grade_submission(autograder, grade.Submission("big", str(big)), Limits(timeout=60), max_bytes=1000)

@@ -99,9 +99,12 @@ VISIBLE_ONLY = {
         "    dist = np.hypot(off[:, 0], off[:, 1])\n"
         "    bearing = wrap_angle(np.arctan2(off[:, 1], off[:, 0]) - pose[2])\n"
         "    return int(np.count_nonzero((dist <= max_range) & (np.abs(bearing) <= fov / 2)))\n",
+        # a beam taken to point straight ahead (beams at whole degrees): the counts are one off
+        "n40, n80 = 5, 3\n"
+        "r4 = 2.0 / np.sin(np.radians(2.0))\n",
     ],
 }
-"""Answers that pass the visible tests and fail hidden ones (the trial of the issue: 2.25/10)."""
+"""Answers that pass the visible tests and fail hidden ones (the trial of the issue, before exercise 2 had its fourth question: 2.25/10)."""
 
 
 def answer_sets(assignment: str, root=ROOT) -> dict:
