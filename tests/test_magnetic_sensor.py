@@ -36,8 +36,10 @@ def dipole_sum(field, x, y):
 def test_field_is_deterministic_per_map_and_differs_between_maps():
     a, b = field_for(builtin_map("default")), field_for(builtin_map("default"))
     assert np.array_equal(a.centres, b.centres) and np.array_equal(a.peaks, b.peaks)
-    code = ("from msslam_teach.world import builtin_map; from msslam_teach.world.magnetic_field import field_for; "
-            "f = field_for(builtin_map('default')); print(repr(float(f.value(37.5, 61.25))))")
+    code = (
+        "from msslam_teach.world import builtin_map; from msslam_teach.world.magnetic_field import field_for; "
+        "f = field_for(builtin_map('default')); print(repr(float(f.value(37.5, 61.25))))"
+    )
     other = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=dict(os.environ, PYTHONHASHSEED="123"))
     assert float(other.stdout) == float(a.value(37.5, 61.25))
     grid = GridSpec.for_world(WORLD)
@@ -266,9 +268,9 @@ def test_twin_grid_and_frames_differ_per_control():
         for k in range(4):
             png[(combo["sigma"], combo["magnetic"], k)] = frames[i * 4 + k]
     for k in range(4):
-        assert png[(0.5, True, k)].png != png[(3.0, True, k)].png      # the noise changes the run
-        assert png[(0.5, True, k)].png != png[(0.5, False, k)].png     # on / off
-    assert png[(0.5, True, 0)].png != png[(0.5, True, 3)].png          # the player steps
+        assert png[(0.5, True, k)].png != png[(3.0, True, k)].png  # the noise changes the run
+        assert png[(0.5, True, k)].png != png[(0.5, False, k)].png  # on / off
+    assert png[(0.5, True, 0)].png != png[(0.5, True, 3)].png  # the player steps
     alts = [f.alt for f in frames]
     assert all(len(a) > 150 and "µT" in a for a in alts)
     assert len(set(alts)) == len(alts)
@@ -279,7 +281,6 @@ def test_twin_grid_and_frames_differ_per_control():
 
 
 def test_live_panel_redraws():
-    pytest.importorskip("ipywidgets")
     from msslam_teach.viz.magnetic_panels import REDRAW_CASES, learned_map_panel
 
     box = learned_map_panel(seed=0)

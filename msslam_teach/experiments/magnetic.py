@@ -109,8 +109,7 @@ def run_setting(s: Setting, seed: int, magnetic: bool, noise: NoiseConfig | None
             options["sensor_options"] = {**dict(options.get("sensor_options") or {}), "noise": noise}
         else:
             options["noise"] = noise
-    return simulate_run(world_of(s, map), sensors, int(seed), s.method, noise or MagneticNoise(), dict(s.failures),
-                        method_options=options, **kw)
+    return simulate_run(world_of(s, map), sensors, int(seed), s.method, noise or MagneticNoise(), dict(s.failures), method_options=options, **kw)
 
 
 @dataclass(frozen=True)
@@ -132,8 +131,12 @@ def record_magnetic_runs(path=RECORD, seeds=SEEDS, executor=None, progress: bool
     from msslam_teach.experiments.sweep import sweep
 
     res = sweep(MagneticTask(), list(seeds), executor=executor, progress=progress)
-    record = {"what": "chapter 7b: MSE (in^2) of each setting with and without the magnetometer, per seed",
-              "settings": [s.key for s in SETTINGS], "seeds": list(res.seeds), "rows": res.rows}
+    record = {
+        "what": "chapter 7b: MSE (in^2) of each setting with and without the magnetometer, per seed",
+        "settings": [s.key for s in SETTINGS],
+        "seeds": list(res.seeds),
+        "rows": res.rows,
+    }
     Path(path).write_text(json.dumps(record, indent=1) + "\n")
     return Path(path)
 
@@ -155,8 +158,17 @@ def magnetic_table(path=RECORD) -> list:
     for s in SETTINGS:
         a = np.array([r[f"{s.key}/with"] for r in record["rows"]])
         b = np.array([r[f"{s.key}/without"] for r in record["rows"]])
-        out.append({"key": s.key, "label": s.label, "n": int(a.size), "without": summarize(b), "with": summarize(a),
-                    "difference": paired_difference(a, b), "better": int(np.sum(a < b))})
+        out.append(
+            {
+                "key": s.key,
+                "label": s.label,
+                "n": int(a.size),
+                "without": summarize(b),
+                "with": summarize(a),
+                "difference": paired_difference(a, b),
+                "better": int(np.sum(a < b)),
+            }
+        )
     return out
 
 

@@ -28,8 +28,7 @@ class MagneticModel(SensorModel):
     sensor, needs_heading = "magnetic", False
 
     def __init__(self, world, sigma: float = SIGMA, floor: float = 1e-3):
-        self.world, self.field = world, field_for(world)
-        self.sigma, self.floor = finite_number(sigma, "magnetic sigma"), finite_number(floor, "magnetic floor")
+        self.world, self.field, self.sigma, self.floor = world, field_for(world), finite_number(sigma, "magnetic sigma"), finite_number(floor, "magnetic floor")
 
     @classmethod
     def from_world(cls, world, noise=None, **options):
@@ -86,5 +85,8 @@ def _slam(world, particles, options):
     return LearnedMagneticMap(world, particles, **{"sigma": getattr(options.get("noise"), "magnetic_sigma", SIGMA), **dict(options.get("magnetic") or {})})
 
 
-register_sensor("magnetic", model=MagneticModel, slam=_slam,
-                simulate=lambda pose, world, noise, rng: magnetic_reading(pose, world, getattr(noise, "magnetic_sigma", SIGMA), rng))
+def _simulate(pose, world, noise, rng):
+    return magnetic_reading(pose, world, getattr(noise, "magnetic_sigma", SIGMA), rng)
+
+
+register_sensor("magnetic", model=MagneticModel, simulate=_simulate, slam=_slam)

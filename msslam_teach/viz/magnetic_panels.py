@@ -76,10 +76,12 @@ def plot_field(map="default", readings=None, axes=None):
 
 def describe_field(info) -> str:
     z, share = info["readings"], info["share"]
-    return (f"Left: the simulated magnetic anomaly over the floor, from {info['range'][0]:.0f} to {info['range'][1]:.0f} µT, blue negative, "
-            f"red positive, a few bumps over buried steel and near zero elsewhere, with the walls and the route (dashed). Middle: the likelihood "
-            f"of a {z[0]:g} µT reading, high (dark) on {100 * share[0]:.1f}% of the floor, around a few bumps. Right: the likelihood of a "
-            f"{z[1]:g} µT reading, high on {100 * share[1]:.0f}% of the floor: most places share it.")
+    return (
+        f"Left: the simulated magnetic anomaly over the floor, from {info['range'][0]:.0f} to {info['range'][1]:.0f} µT, blue negative, "
+        f"red positive, a few bumps over buried steel and near zero elsewhere, with the walls and the route (dashed). Middle: the likelihood "
+        f"of a {z[0]:g} µT reading, high (dark) on {100 * share[0]:.1f}% of the floor, around a few bumps. Right: the likelihood of a "
+        f"{z[1]:g} µT reading, high on {100 * share[1]:.0f}% of the floor: most places share it."
+    )
 
 
 # -- the run the panel shows ---------------------------------------------------------
@@ -112,8 +114,17 @@ def learned_run(magnetic: bool = True, sigma: float = 1.0, seed: int = 0, settin
     shape = next((m.shape for m in maps if m is not None), (20, 20))
     stack = np.stack([m if m is not None else np.full(shape, np.nan, np.float32) for m in maps])
     err = np.hypot(*(res.estimates[:, :2] - res.truth[:, :2]).T)
-    return {"truth": res.truth, "estimates": res.estimates, "errors": err, "maps": stack, "mse": float(res.metrics["mse"]),
-            "setting": s, "magnetic": bool(magnetic), "sigma": float(sigma), "seed": int(seed)}
+    return {
+        "truth": res.truth,
+        "estimates": res.estimates,
+        "errors": err,
+        "maps": stack,
+        "mse": float(res.metrics["mse"]),
+        "setting": s,
+        "magnetic": bool(magnetic),
+        "sigma": float(sigma),
+        "seed": int(seed),
+    }
 
 
 class LearnedMapFigure:
@@ -198,8 +209,11 @@ class LearnedMapFigure:
                 self.span = self.ax_err.axvspan(fails[0], T + 1 if fails[1] is None else fails[1], color="#f4d6c4", alpha=0.6, zorder=0)
                 self.ax_err.text(fails[0] + 1, 0.93 * top, "IR failed", fontsize=8, color="#8a3b12")
             self.canvas.invalidate()
-        self.ax_err.set_title(f"seed {run['seed']}, magnetometer σ {run['sigma']:g} µT: MSE {run['mse']:.1f} in² "
-                              f"({'without' if run['magnetic'] else 'with'}: {other['mse']:.1f})", fontsize=9)
+        self.ax_err.set_title(
+            f"seed {run['seed']}, magnetometer σ {run['sigma']:g} µT: MSE {run['mse']:.1f} in² "
+            f"({'without' if run['magnetic'] else 'with'}: {other['mse']:.1f})",
+            fontsize=9,
+        )
         self.canvas.moving(self.legend, layer=1)
         self.canvas.changed(1)
         self.run = run
@@ -214,8 +228,10 @@ class LearnedMapFigure:
         self.robot.set_data([est[-1, 0]], [est[-1, 1]])
         self.learned.set_data(run["maps"][k])
         seen = int(np.isfinite(run["maps"][k]).sum())
-        self.ax_learned.set_title(f"heaviest particle's learned field, step {k + 1}: {seen} cells read" if run["magnetic"]
-                                  else f"no magnetometer: nothing learned (step {k + 1})", fontsize=9)
+        self.ax_learned.set_title(
+            f"heaviest particle's learned field, step {k + 1}: {seen} cells read" if run["magnetic"] else f"no magnetometer: nothing learned (step {k + 1})",
+            fontsize=9,
+        )
         self.marker.set_data([k + 1], [run["errors"][k]])
         self.canvas.changed(2)
 
@@ -223,13 +239,18 @@ class LearnedMapFigure:
 def describe_learned(run: dict, other: dict, step: int) -> str:
     k = int(np.clip(step, 1, len(run["errors"]))) - 1
     seen = int(np.isfinite(run["maps"][k]).sum())
-    what = (f"Middle: the heaviest particle's learned field map after step {k + 1}, {seen} of {run['maps'][k].size} cells read, the rest grey."
-            if run["magnetic"] else "Middle: no magnetometer, so no learned map (all grey).")
-    return (f"FastSLAM on two laps of the route, IR failing from step 70, seed {run['seed']}, "
-            f"{'with' if run['magnetic'] else 'without'} the magnetometer (σ {run['sigma']:g} µT). Left: the true field, the true path "
-            f"(solid green) and the estimate so far (dashed blue). {what} Right: position error of this run (solid), "
-            f"{run['errors'][k]:.1f} in at step {k + 1}, MSE {run['mse']:.1f} in², against the run {'without' if run['magnetic'] else 'with'} "
-            f"it (dotted), MSE {other['mse']:.1f} in².")
+    what = (
+        f"Middle: the heaviest particle's learned field map after step {k + 1}, {seen} of {run['maps'][k].size} cells read, the rest grey."
+        if run["magnetic"]
+        else "Middle: no magnetometer, so no learned map (all grey)."
+    )
+    return (
+        f"FastSLAM on two laps of the route, IR failing from step 70, seed {run['seed']}, "
+        f"{'with' if run['magnetic'] else 'without'} the magnetometer (σ {run['sigma']:g} µT). Left: the true field, the true path "
+        f"(solid green) and the estimate so far (dashed blue). {what} Right: position error of this run (solid), "
+        f"{run['errors'][k]:.1f} in at step {k + 1}, MSE {run['mse']:.1f} in², against the run {'without' if run['magnetic'] else 'with'} "
+        f"it (dotted), MSE {other['mse']:.1f} in²."
+    )
 
 
 _FIGURES: dict = {}
@@ -265,10 +286,17 @@ def learned_map_twin(seed: int = 0, sigmas=TWIN_SIGMAS, every: int = TWIN_STEP_E
     steps = list(range(every, T + 1, every))
     return in_process_twin(
         learned_map_frames,
-        [select("sigma", tuple(float(s) for s in sigmas), "magnetometer σ", default=1.0 if 1.0 in sigmas else float(sigmas[0]),
-                texts=[f"{s:g} µT" for s in sigmas]),
-         toggle("magnetic", "magnetometer on", default=True),
-         player("step", len(steps), "step", texts=[str(s) for s in steps])],
+        [
+            select(
+                "sigma",
+                tuple(float(s) for s in sigmas),
+                "magnetometer σ",
+                default=1.0 if 1.0 in sigmas else float(sigmas[0]),
+                texts=[f"{s:g} µT" for s in sigmas],
+            ),
+            toggle("magnetic", "magnetometer on", default=True),
+            player("step", len(steps), "step", texts=[str(s) for s in steps]),
+        ],
         fixed={"seed": int(seed), "every": int(every)},
         title="FastSLAM learns the floor's magnetic field",
     )
