@@ -238,13 +238,20 @@ def test_the_three_filters_fuse_identically(rule, fixed_sensors):
     else:
         np.testing.assert_array_equal(grid.last_fused.ravel(), np.where(np.isnan(lin), 1.0, lin))
     # particle filter
-    pf = ParticleFilter(world, models, start, PFConfig(particles=100, fusion=rule, sensor_weights=table, resampling=never, kidnap=None),
-                        np.random.default_rng(1))
+    pf = ParticleFilter(
+        world, models, start, PFConfig(particles=100, fusion=rule, sensor_weights=table, resampling=never, kidnap=None), np.random.default_rng(1)
+    )
     pf.step(Control(0.0, 0.0), scan)
     np.testing.assert_array_equal(pf._log_likelihood(pf.last["likelihoods"]), log)
     # FastSLAM, its sensors giving log-likelihoods (a SensorModel is a FastSLAM algorithm as it is)
-    slam = FastSLAM(world, start, FastSLAMConfig(particles=100, fusion=rule, sensor_weights=table, normalize="none", resampling=never),
-                    sensors=tuple(per), rng=2, algorithms={n: (lambda w, p, o, _m=m: _m) for n, m in models.items()})
+    slam = FastSLAM(
+        world,
+        start,
+        FastSLAMConfig(particles=100, fusion=rule, sensor_weights=table, normalize="none", resampling=never),
+        sensors=tuple(per),
+        rng=2,
+        algorithms={n: (lambda w, p, o, _m=m: _m) for n, m in models.items()},
+    )
     slam.step(Control(0.0, 0.0), scan)
     slam_expected = fuse_log({n: np.log(v) for n, v in per.items()}, rule, table, log_input=True)
     np.testing.assert_array_equal(slam.last_fused, slam_expected)

@@ -272,6 +272,7 @@ def _entry_point_dist(tmp_path) -> Path:
     return site
 
 
+@pytest.mark.slow  # fresh processes that run whole routes
 def test_cli_localize_weighs_the_outside_sensor(tmp_path):
     # the plugin named by file in the environment variable, as a user would
     done, calls = _cli(["localize", "--method", "pf", "--particles", "50", "--sensors", "ext_fix", "--json"], tmp_path, plugins=str(PLUGIN), bias=0.0)
@@ -285,11 +286,16 @@ def test_cli_localize_weighs_the_outside_sensor(tmp_path):
     assert calls_none == 0 and json.loads(none.stdout)["mse"] > 15.0
 
 
-@pytest.mark.parametrize("args", [
-    ["localize", "--method", "grid", "--sensors", "ext_fix"],
-    ["slam", "--sensors", "ext_fix", "--particles", "50"],
-    ["simulate", "--method", "pf", "--sensors", "ext_fix,ir", "--fail", "ext_fix@60"],
-], ids=["localize-grid-entry-point", "slam-module-name", "simulate-pf-file"])
+@pytest.mark.slow  # fresh processes that run whole routes
+@pytest.mark.parametrize(
+    "args",
+    [
+        ["localize", "--method", "grid", "--sensors", "ext_fix"],
+        ["slam", "--sensors", "ext_fix", "--particles", "50"],
+        ["simulate", "--method", "pf", "--sensors", "ext_fix,ir", "--fail", "ext_fix@60"],
+    ],
+    ids=["localize-grid-entry-point", "slam-module-name", "simulate-pf-file"],
+)
 def test_every_command_with_sensors_takes_the_outside_sensor(args, tmp_path):
     if args[0] == "localize":  # found through an installed distribution's entry point
         site = _entry_point_dist(tmp_path)
@@ -309,6 +315,7 @@ def test_every_command_with_sensors_takes_the_outside_sensor(args, tmp_path):
         assert 4.0 < out["mse"] < 16.0, out["mse"]
 
 
+@pytest.mark.slow  # fresh processes that run whole routes
 def test_cli_replays_a_logged_outside_sensor(tmp_path):
     log = tmp_path / "run.jsonl"
     done, _ = _cli(["simulate", "--sensors", "ir,ext_fix", "--log", str(log), "--json"], tmp_path, plugins=str(PLUGIN))
@@ -320,12 +327,16 @@ def test_cli_replays_a_logged_outside_sensor(tmp_path):
     assert 4.0 < out["mse"] < 16.0
 
 
-@pytest.mark.parametrize("plugins, sensors, expected", [
-    (None, "ir,ext_fix", ["--sensors ir,ext_fix", "unknown sensor 'ext_fix'", "expected a comma list of ir, joist, light, compass"]),
-    ("no_such_sensor_module", "ir", [PLUGIN_ENV, "no_such_sensor_module", "failed to import", "ModuleNotFoundError", "expected an importable module"]),
-    ("no_such_sensor_module", None, [PLUGIN_ENV, "no_such_sensor_module", "failed to import", "expected an importable module"]),
-    ("broken", "ir", [PLUGIN_ENV, "broken.py", "failed to import", "ZeroDivisionError", "expected an importable module"]),
-], ids=["unknown-sensor", "missing-plugin", "missing-plugin-default-sensors", "plugin-that-raises"])
+@pytest.mark.parametrize(
+    "plugins, sensors, expected",
+    [
+        (None, "ir,ext_fix", ["--sensors ir,ext_fix", "unknown sensor 'ext_fix'", "expected a comma list of ir, joist, light, compass"]),
+        ("no_such_sensor_module", "ir", [PLUGIN_ENV, "no_such_sensor_module", "failed to import", "ModuleNotFoundError", "expected an importable module"]),
+        ("no_such_sensor_module", None, [PLUGIN_ENV, "no_such_sensor_module", "failed to import", "expected an importable module"]),
+        ("broken", "ir", [PLUGIN_ENV, "broken.py", "failed to import", "ZeroDivisionError", "expected an importable module"]),
+    ],
+    ids=["unknown-sensor", "missing-plugin", "missing-plugin-default-sensors", "plugin-that-raises"],
+)
 def test_bad_sensor_input_is_one_line_naming_it(plugins, sensors, expected, tmp_path):
     if plugins == "broken":
         bad = tmp_path / "broken.py"

@@ -38,6 +38,7 @@ from msslam_teach.sensing import GridSpec, models_for, scan_models
 from msslam_teach.sensing.encoder import encoder_reading
 from msslam_teach.world.geometry import wrap_angle
 
+
 class ZeroPosteriorError(ValueError):
     """The prior times the likelihood is zero everywhere: the readings
     contradict every cell the belief allowed. Normalizing would give NaN."""

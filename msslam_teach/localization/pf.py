@@ -36,8 +36,9 @@ from msslam_teach.localization.estimates import ESTIMATORS, circular_mean, extra
 from msslam_teach.localization.fusion import RULES, check_weights, fuse, fuse_log
 from msslam_teach.localization.kidnap import KidnapConfig, KidnapDetector, cloud_likelihood
 from msslam_teach.localization.motion import MotionNoise, predict_known_heading, predict_with_heading
-from msslam_teach.localization.particles import ParticleSet, ResamplingPolicy, check_count, effective_sample_size, filter_weights, get_resampler, weighted_sum
+from msslam_teach.localization.particles import ParticleSet, ResamplingPolicy, check_count, filter_weights, get_resampler, weighted_sum
 from msslam_teach.world.geometry import wrap_angle
+
 
 @dataclass(frozen=True)
 class PFConfig:

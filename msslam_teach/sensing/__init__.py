@@ -23,6 +23,7 @@ corners (sliding window or split-and-merge, thesis §2.1.2.3);
 :func:`models_for` builds the models for a list of sensor names.
 """
 
+from msslam_teach.sensing import registry as _registry
 from msslam_teach.sensing.base import GridSpec, SensorModel, check_poses
 from msslam_teach.sensing.corners import extract_corners, to_world
 from msslam_teach.sensing.encoder import EncoderConfig, EncoderRingModel, Travel, encoder_reading
@@ -41,7 +42,6 @@ from msslam_teach.sensing.registry import (
     sensor_names,
     unregister_sensor,
 )
-from msslam_teach.sensing import registry as _registry
 
 # the built-in sensors' models; the simulator (msslam_teach.sim.sensors) and
 # FastSLAM (msslam_teach.slam.sensors) register their other roles

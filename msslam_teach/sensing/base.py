@@ -70,7 +70,7 @@ class GridSpec:
         object.__setattr__(self, "cell", float(self.cell))
 
     @classmethod
-    def for_world(cls, world, cell: float = 1.0, n_theta: int = 0) -> "GridSpec":
+    def for_world(cls, world, cell: float = 1.0, n_theta: int = 0) -> GridSpec:
         """Cells of ``cell`` inches covering the room of ``world`` (100 x 100 at 1 in)."""
         if isinstance(cell, bool) or not isinstance(cell, (int, float)) or not np.isfinite(cell) or cell <= 0:
             raise ValueError(f"grid cell must be a finite number > 0 in, got {cell!r}")
@@ -113,10 +113,10 @@ class GridSpec:
         """``(xmin, xmax, ymin, ymax)`` for ``imshow``."""
         return (self.x0, self.x0 + self.nx * self.cell, self.y0, self.y0 + self.ny * self.cell)
 
-    def with_theta(self, n_theta: int) -> "GridSpec":
+    def with_theta(self, n_theta: int) -> GridSpec:
         return GridSpec(self.nx, self.ny, self.cell, self.x0, self.y0, n_theta)
 
-    def planar(self) -> "GridSpec":
+    def planar(self) -> GridSpec:
         """The same cells without heading bins."""
         return self.with_theta(0)
 
@@ -176,7 +176,7 @@ def finite_number(value, what: str) -> float:
     return v
 
 
-class SensorModel(ABC):
+class SensorModel(ABC):  # noqa: B024 - ABC for the subclasses' abstract methods; a model writes weight or log_weight
     """The sensor contract: what every filter asks of a sensor (thesis §5.1.2, §6.1, Fig. 6.1).
 
     A sensor answers one question, ``P(z | X, M)`` (eq. 5.1): how likely is
@@ -307,10 +307,10 @@ class SensorModel(ABC):
         return np.column_stack([*_draw_cells(grid, probs, n, rng), th])
 
     # -- per-particle state (FastSLAM; nothing for a known map) ---------------
-    def update(self, reading: Reading, poses) -> None:
+    def update(self, reading: Reading, poses) -> None:  # noqa: B027 - a known map has nothing to train
         """Train the sensor's map from ``reading`` at the particles' ``poses`` (nothing for a known map)."""
 
-    def resample(self, index) -> None:
+    def resample(self, index) -> None:  # noqa: B027 - nor per-particle state to copy
         """Keep particles ``index`` ``(P,)``: copy per-particle state by that index (nothing for a known map)."""
 
     def stats(self) -> dict:

@@ -72,7 +72,7 @@ class EncoderRingModel(SensorModel):
         self.config = config or EncoderConfig()
 
     @classmethod
-    def from_world(cls, world, noise=None, **overrides) -> "EncoderRingModel":
+    def from_world(cls, world, noise=None, **overrides) -> EncoderRingModel:
         if noise is not None:
             overrides.setdefault("sigma", float(noise.encoder_sigma))
         return cls(world, EncoderConfig(**overrides))

@@ -101,7 +101,7 @@ class CompassModel(_HeadingModel):
     sensor = "compass"
 
     @classmethod
-    def from_world(cls, world, noise=None, **overrides) -> "CompassModel":
+    def from_world(cls, world, noise=None, **overrides) -> CompassModel:
         if noise is not None:
             overrides.setdefault("sigma", float(noise.compass_sigma))
         return cls(world, HeadingConfig(**overrides))
@@ -117,7 +117,7 @@ class GyroHeadingModel(_HeadingModel):
     sensor = "gyro"
 
     @classmethod
-    def from_world(cls, world, noise=None, **overrides) -> "GyroHeadingModel":
+    def from_world(cls, world, noise=None, **overrides) -> GyroHeadingModel:
         if noise is not None:
             overrides.setdefault("sigma", float(noise.gyro_sigma))
         return cls(world, HeadingConfig(**overrides))

@@ -124,7 +124,7 @@ class IRCornerModel(SensorModel):
         self.map_corners = np.asarray(mc, dtype=float).reshape(-1, 2)
 
     @classmethod
-    def from_world(cls, world, noise=None, **overrides) -> "IRCornerModel":
+    def from_world(cls, world, noise=None, **overrides) -> IRCornerModel:
         """The model with the thesis' noise (``noise.ir_sigma`` sets the range part of sigma along)."""
         cfg = IRConfig(**overrides)
         if noise is not None and "along0" not in overrides:
@@ -257,7 +257,7 @@ class IRCornerModel(SensorModel):
     def _splat(self, ck, sa, sc, phi, thetas, grid) -> np.ndarray:
         """Sum over map corners and headings of one detected corner's Gaussians,
         each evaluated on the cells within ``truncate`` sigmas of its centre."""
-        T, M = len(thetas), len(self.map_corners)
+        T = len(thetas)
         th = thetas[:, None]  # (T, 1)
         cos, sin = np.cos(th), np.sin(th)
         # robot position that puts the detected corner on map corner m, (T, M)

@@ -77,7 +77,7 @@ class JoistModel(SensorModel):
         self._map_cache: OrderedDict = OrderedDict()
 
     @classmethod
-    def from_world(cls, world, noise=None, learned=None, **overrides) -> "JoistModel":
+    def from_world(cls, world, noise=None, learned=None, **overrides) -> JoistModel:
         """The model; a noisy sensor (``noise.joist_sigma`` > sigma) widens sigma."""
         cfg = JoistConfig(**overrides)
         if noise is not None and "sigma" not in overrides and noise.joist_sigma > cfg.sigma:

@@ -79,7 +79,7 @@ class LightModel(SensorModel):
         self.config = config or LightConfig()
 
     @classmethod
-    def from_world(cls, world, noise=None, **overrides) -> "LightModel":
+    def from_world(cls, world, noise=None, **overrides) -> LightModel:
         """The model with ``noise.light_sigma`` and ``noise.light_max_range``."""
         if noise is not None:
             overrides.setdefault("sigma", float(noise.light_sigma))

@@ -61,7 +61,8 @@ import importlib
 import importlib.util
 import os
 import sys
-from dataclasses import dataclass, replace as _replace
+from dataclasses import dataclass
+from dataclasses import replace as _replace
 
 from msslam_teach.errors import UserError
 
@@ -255,8 +256,11 @@ def load_plugins(force: bool = False) -> list:
                 obj()
         except Exception as exc:
             _plugins_loaded = False
-            raise UserError(f"the sensor plugin failed to load ({type(exc).__name__}: {exc}); expected an importable module or function that registers sensors",
-                            f"entry point {ENTRY_POINT_GROUP}", f"{ep.name} = {ep.value}") from exc
+            raise UserError(
+                f"the sensor plugin failed to load ({type(exc).__name__}: {exc}); expected an importable module or function that registers sensors",
+                f"entry point {ENTRY_POINT_GROUP}",
+                f"{ep.name} = {ep.value}",
+            ) from exc
         loaded.append(ep.value)
     for text in [t.strip() for t in os.environ.get(PLUGIN_ENV, "").split(",")]:
         if not text:
@@ -265,13 +269,26 @@ def load_plugins(force: bool = False) -> list:
             _load_module(text)
         except Exception as exc:
             _plugins_loaded = False
-            raise UserError(f"the sensor plugin failed to import ({type(exc).__name__}: {exc}); expected an importable module name or .py file that registers sensors",
-                            PLUGIN_ENV, text) from exc
+            raise UserError(
+                f"the sensor plugin failed to import ({type(exc).__name__}: {exc}); expected an importable module name or .py file that registers sensors",
+                PLUGIN_ENV,
+                text,
+            ) from exc
         loaded.append(text)
     return loaded
 
 
 __all__ = [
-    "ENTRY_POINT_GROUP", "PLUGIN_ENV", "SensorSpec", "build_models", "get_sensor", "is_builtin", "is_sensor", "load_plugins",
-    "register_sensor", "scan_models", "sensor_names", "unregister_sensor",
+    "ENTRY_POINT_GROUP",
+    "PLUGIN_ENV",
+    "SensorSpec",
+    "build_models",
+    "get_sensor",
+    "is_builtin",
+    "is_sensor",
+    "load_plugins",
+    "register_sensor",
+    "scan_models",
+    "sensor_names",
+    "unregister_sensor",
 ]

@@ -38,9 +38,9 @@ import numpy as np
 from msslam_teach import seeds
 from msslam_teach.io.types import Control, Scan
 from msslam_teach.localization.estimates import ESTIMATORS, extract_estimate
+from msslam_teach.localization.fusion import NORMALIZE, RULES, check_weights, fuse_log
 from msslam_teach.localization.motion import MotionNoise, predict_with_heading
 from msslam_teach.localization.particles import ParticleSet, ResamplingPolicy, filter_weights, get_resampler
-from msslam_teach.localization.fusion import NORMALIZE, RULES, check_weights, fuse_log
 from msslam_teach.sensing.registry import get_sensor, is_sensor
 from msslam_teach.slam.landmarks import LandmarkConfig
 from msslam_teach.slam.sensors import SlamSensor, make_algorithm
