@@ -55,7 +55,7 @@ def plot_field(map="default", readings=None, axes=None):
 
         fig = Figure(figsize=(13, 4.3), dpi=80)
         axes = fig.subplots(1, 3)
-        fig.subplots_adjust(left=0.05, right=0.97, bottom=0.12, top=0.9, wspace=0.28)
+        fig.subplots_adjust(left=0.05, right=0.98, bottom=0.12, top=0.9, wspace=0.42)
     fig = axes[0].figure
     lim = float(np.ceil(np.abs(b).max() / 5) * 5)
     im = axes[0].imshow(b, origin="lower", extent=grid.extent, cmap="RdBu_r", vmin=-lim, vmax=lim)
@@ -70,7 +70,7 @@ def plot_field(map="default", readings=None, axes=None):
         share.append(float(np.mean(w > 0.5 * w.max())))
         ax.imshow(w, origin="lower", extent=grid.extent, cmap="Greys", vmin=0, vmax=1)
         plot_map(world, ax=ax, joists=False, corners=False, beacon=False, route=False)
-        ax.set_title(f"likelihood of a {z:g} µT reading: {100 * share[-1]:.1f}% of the floor above half", fontsize=9)
+        ax.set_title(f"likelihood of {z:g} µT: above half on {100 * share[-1]:.1f}% of the floor", fontsize=9)
     return fig, axes, {"readings": tuple(readings), "share": tuple(share), "range": (float(b.min()), float(b.max()))}
 
 
@@ -79,7 +79,7 @@ def describe_field(info) -> str:
     return (
         f"Left: the simulated magnetic anomaly over the floor, from {info['range'][0]:.0f} to {info['range'][1]:.0f} µT, blue negative, "
         f"red positive, a few bumps over buried steel and near zero elsewhere, with the walls and the route (dashed). Middle: the likelihood "
-        f"of a {z[0]:g} µT reading, high (dark) on {100 * share[0]:.1f}% of the floor, around a few bumps. Right: the likelihood of a "
+        f"of a {z[0]:g} µT reading, high (dark) on {100 * share[0]:.1f}% of the floor, in thin rings around a few bumps. Right: the likelihood of a "
         f"{z[1]:g} µT reading, high on {100 * share[1]:.0f}% of the floor: most places share it."
     )
 
