@@ -2,8 +2,8 @@
 
 The grid filter fuses probability maps (one value per cell, Algs. 5 and 6),
 the particle filter and FastSLAM fuse one likelihood per particle; all
-three call :func:`fuse` or :func:`fuse_log` here, so a rule means the same
-thing in every filter. Each sensor ``s`` gives a likelihood ``l_s`` per cell
+three call :func:`fuse` or :func:`fuse_log` here, and the rules are written
+once, in :func:`combine`, so a rule means the same thing in every filter. Each sensor ``s`` gives a likelihood ``l_s`` per cell
 or particle (NaN where it has no opinion), and the per-sensor weight table
 gives ``c_s`` (a missing sensor weighs 1):
 
@@ -136,9 +136,20 @@ def _infinite(values, log_input, top) -> None:
                 raise ValueError(f"map of sensor '{name}' has infinite likelihoods; expected likelihoods >= 0 (log <= finite)")
 
 
-def _fused(values, rule, weights, normalize, log_input):
-    """``(value, is_log, opinion)``: the fused value (log for ``product``, linear otherwise) and where any
-    sensor spoke (None: everywhere)."""
+def combine(values: dict, rule: str, weights=None, normalize: str = "none", log_input: bool = False):
+    """The five rules, written once: every filter's fusion comes through here (via :func:`fuse` and :func:`fuse_log`).
+
+    Returns
+    -------
+    value : ndarray
+        The fused value: ``sum_s c_s log l_s`` for ``product`` (log space),
+        the sum, weighted sum, mean or median of the likelihoods otherwise.
+    is_log : bool
+        True for ``product``.
+    opinion : bool ndarray or None
+        Where some sensor has an opinion (None: everywhere). Elsewhere
+        ``value`` means nothing; :func:`fuse` and :func:`fuse_log` put NaN there.
+    """
     names, arrays, full, shape = _check(values, rule, normalize, log_input)
     if rule in TABLE_RULES and weights:
         table = check_weights(weights, names)
@@ -228,7 +239,7 @@ def fuse(values: dict, rule: str = "product", weights=None, normalize: str = "no
         An unknown rule, a negative weight or likelihood, arrays of
         different shapes, an array of zero cells, no sensor at all.
     """
-    val, is_log, opinion = _fused(values, rule, weights, normalize, log_input)
+    val, is_log, opinion = combine(values, rule, weights, normalize, log_input)
     top = val.max() if opinion is None else np.max(val, where=opinion, initial=-np.inf)
     _infinite(values, log_input, top)
     if is_log:  # the product: scaled so that its largest value is 1, so it cannot underflow
@@ -242,7 +253,7 @@ def fuse_log(values: dict, rule: str = "product", weights=None, normalize: str =
     The ``product`` never leaves log space, so it cannot underflow however
     many sharp sensors are multiplied.
     """
-    val, is_log, opinion = _fused(values, rule, weights, normalize, log_input)
+    val, is_log, opinion = combine(values, rule, weights, normalize, log_input)
     if not log_input:
         _infinite(values, log_input, val.max() if opinion is None else np.max(val, where=opinion, initial=-np.inf))
     if not is_log:
