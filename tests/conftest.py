@@ -80,6 +80,7 @@ TIERS = {
     "test_development_record.py": "slow",  # reruns a FastSLAM development seed
     "test_slam_training.py": "slow",  # FastSLAM runs that train the joist map
     "test_twins_pf_joist.py": "slow",  # draws whole particle-filter and network twins
+    "test_magnetic_sensor.py": "slow",  # FastSLAM runs with the learned field, the CLI, the twin
     "test_firmware.py": "tool",  # avr-gcc, simavr
     "test_classroom_grade.py": "tool",  # the sandbox's Linux namespaces; a class of submissions
     "test_book_browser.py": "browser",
