@@ -21,8 +21,8 @@ abstain gets NaN, the filter's "no opinion", instead of 0, and survives the resa
 Verified against the old tests: the master of commit bb21783 (``git show
 bb21783:solutions/07_fastslam.ipynb``) was built into an autograder with
 ``msslam_teach.grading.build_autograder`` and this answer put into its solved notebook; it
-scored q2 3/3 there (its random weights are never exactly 0). The new hidden test of q2 gives
-it 0/3.
+scored q2 3/3 there (its random weights are never exactly 0). Under the new tests it scores
+q2 2.4/3: it fails the hidden test with exact zeros.
 """
 
 REASONING = ["q4", "q5"]

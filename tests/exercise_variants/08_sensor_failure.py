@@ -17,8 +17,9 @@ bb21783:solutions/08_sensor_failure.ipynb``, with that commit's library on the p
 settings were called ``consecutive`` and ``cooldown``) was built into an autograder with
 ``msslam_teach.grading.build_autograder`` and this idea, written with the old names, put into
 its solved notebook; it scored q1 4/4 there (the old tests' quiet windows hold no NaN, and the
-two real kidnapped runs they compare with have none there either). The new hidden test of q1,
-with NaN steps inside the quiet window, gives it less.
+two real kidnapped runs they compare with have none there either). Under the new tests it scores
+q1 2/4: it fails the hidden tests with NaN steps inside the quiet window (the hand-made cases
+and the 200 random series compared with the library's FeatureMissDetector).
 """
 
 REASONING = ["q4"]
