@@ -35,21 +35,51 @@ draws in a simulated run (its particles, resampling, estimates);
 the joist map (Figs. 6.10–6.13)."""
 
 
+def child(seed, key) -> np.random.SeedSequence:
+    """The child ``key`` (a tuple of ints) below run ``seed``'s SeedSequence, without spawning.
+
+    ``child(s, (i,))`` is ``SeedSequence(s).spawn(i + 1)[i]`` and
+    ``child(s, (i, j))`` is that child's ``spawn(j + 1)[j]``; a SeedSequence
+    ``seed`` is extended below its own spawn key and left unchanged.
+    """
+    key = tuple(int(k) for k in key)
+    if isinstance(seed, np.random.SeedSequence):
+        return np.random.SeedSequence(seed.entropy, spawn_key=tuple(seed.spawn_key) + key, pool_size=seed.pool_size)
+    return np.random.SeedSequence(seed, spawn_key=key)
+
+
 def stream(seed, name: str) -> np.random.Generator:
     """The generator of stream ``name`` of run ``seed`` (an int >= 0 or a SeedSequence)."""
     if name not in STREAMS:
         raise ValueError(f"unknown random stream {name!r}; expected one of {', '.join(STREAMS)}")
-    key = STREAMS[name]
-    if isinstance(seed, np.random.SeedSequence):
-        return np.random.default_rng(np.random.SeedSequence(seed.entropy, spawn_key=tuple(seed.spawn_key) + key, pool_size=seed.pool_size))
-    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=key))
+    return np.random.default_rng(child(seed, STREAMS[name]))
 
 
 def generator(rng=None) -> np.random.Generator:
-    """``rng`` as a Generator: itself, one seeded by it, or one seeded by :data:`DEFAULT_SEED` for None."""
+    """``rng`` as a Generator: itself, one seeded by it, or one seeded by :data:`DEFAULT_SEED` for None.
+
+    A seed is an int >= 0, a sequence of them, or a SeedSequence; anything
+    else (a bool, a float, a string) raises ValueError naming what was given.
+    """
     if isinstance(rng, np.random.Generator):
         return rng
-    return np.random.default_rng(DEFAULT_SEED if rng is None else rng)
+    if rng is None:
+        return np.random.default_rng(DEFAULT_SEED)
+    if isinstance(rng, (np.random.SeedSequence, np.random.BitGenerator)) or _is_seed(rng):
+        return np.random.default_rng(rng)
+    raise ValueError(f"rng must be a numpy.random.Generator, a seed (an int >= 0, a sequence of them or a SeedSequence) or None, got {rng!r}")
 
 
-__all__ = ["DEFAULT_SEED", "STREAMS", "stream", "generator"]
+def _is_seed(value) -> bool:
+    def whole(v):
+        return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_)) and v >= 0
+
+    if whole(value):
+        return True
+    if isinstance(value, (list, tuple, np.ndarray)):
+        items = np.asarray(value, dtype=object).ravel()
+        return items.size > 0 and all(whole(v) for v in items)
+    return False
+
+
+__all__ = ["DEFAULT_SEED", "STREAMS", "child", "stream", "generator"]

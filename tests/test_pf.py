@@ -111,8 +111,8 @@ def test_bad_inputs_give_clear_errors():
         make_pf(WORLD, WORLD.start, ("ir",), rng, fusion="vote")
     with pytest.raises(ValueError, match="does not take option"):
         make_pf(WORLD, WORLD.start, ("ir",), rng, colour="red")
-    with pytest.raises(ValueError, match="rng"):
-        make_pf(WORLD, WORLD.start, ("ir",), None)
+    with pytest.raises(ValueError, match="rng must be a numpy.random.Generator, a seed .* got .seven."):
+        make_pf(WORLD, WORLD.start, ("ir",), "seven")
     with pytest.raises(ValueError, match="injection"):
         PFConfig(injection=1.5)
 
@@ -190,3 +190,12 @@ def test_map_injection_finds_the_robot_faster_than_uniform_injection():
     assert np.sum(conv["map"] <= 20) >= 7
     with pytest.raises(ValueError, match="injection_source"):
         PFConfig(injection_source="sky")
+
+
+def test_no_generator_means_seed_zero():
+    """The one default (msslam_teach.seeds.generator): rng=None draws as seed 0 does, an int as its seed."""
+    a = make_pf(WORLD, WORLD.start, ("ir",), None, particles=50)
+    b = make_pf(WORLD, WORLD.start, ("ir",), np.random.default_rng(0), particles=50)
+    c = make_pf(WORLD, WORLD.start, ("ir",), 1, particles=50)
+    assert np.array_equal(a.particles.poses, b.particles.poses)
+    assert not np.array_equal(a.particles.poses, c.particles.poses)

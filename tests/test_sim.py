@@ -172,3 +172,32 @@ def test_simulator_rejects_non_finite_commands():
 def test_range_scan_endpoints():
     scan = RangeScan(angles=np.array([0.0, np.pi / 2, 0.1]), ranges=np.array([2.0, 3.0, np.inf]), max_range=100)
     np.testing.assert_allclose(scan.endpoints([1.0, 1.0, np.pi / 2]), [[1, 3], [-2, 1]], atol=1e-12)
+
+
+def test_simulator_streams_are_the_seed_children_by_index():
+    """Stream i of a run is child (i,) of its seed (seeds.child), as the earlier spawn recipe drew them."""
+    from msslam_teach import seeds
+    from msslam_teach.sim.robot import _STREAMS
+    from msslam_teach.sim.sensors import sensor_stream
+
+    sim = Simulator(builtin_map("default"), SimConfig(), seed=11)
+    spawned = np.random.SeedSequence(11).spawn(len(_STREAMS))
+    for i, name in enumerate(_STREAMS):
+        assert np.array_equal(sim._rng[name].random(4), np.random.default_rng(spawned[i]).random(4)), name
+    # a two-level key is the spawn of a spawn; a SeedSequence seed is extended below its own key
+    assert np.array_equal(np.random.default_rng(seeds.child(5, (0, 0))).random(3), np.random.default_rng(np.random.SeedSequence(5).spawn(1)[0].spawn(1)[0]).random(3))
+    parent = np.random.SeedSequence(5).spawn(3)[2]
+    assert np.array_equal(np.random.default_rng(seeds.child(parent, (1,))).random(3), np.random.default_rng(np.random.SeedSequence(5).spawn(3)[2].spawn(2)[1]).random(3))
+    assert parent.n_children_spawned == 0
+    # a plug-in sensor's stream depends on its name only, and differs from every built-in stream
+    a, b = sensor_stream(11, "east_range").random(4), sensor_stream(11, "east_range").random(4)
+    assert np.array_equal(a, b) and not np.array_equal(a, sensor_stream(11, "west_range").random(4))
+
+
+def test_light_noise_without_a_generator_is_seed_zero():
+    from msslam_teach.sim.light_scan import LightScanConfig, default_sources, light_scan
+
+    cfg = LightScanConfig(noise_sigma=2.0)
+    pose = [40.0, 40.0, 0.0]
+    assert np.array_equal(light_scan(pose, default_sources(), cfg), light_scan(pose, default_sources(), cfg, rng=np.random.default_rng(0)))
+    assert not np.array_equal(light_scan(pose, default_sources(), cfg), light_scan(pose, default_sources(), cfg, rng=np.random.default_rng(1)))

@@ -85,8 +85,8 @@ def test_bad_inputs_give_clear_errors():
     bad = Scan((Reading("ir", 0.0, RangeScan(angles, ranges, 100.0)),))
     with pytest.raises(ValueError, match="NaN"):
         slam.step(Control(0.0, 5.0), bad)
-    with pytest.raises(ValueError, match="rng"):
-        FastSLAM(WORLD, WORLD.start)
+    with pytest.raises(ValueError, match="rng must be a numpy.random.Generator, a seed .* got 2.5"):
+        FastSLAM(WORLD, WORLD.start, rng=2.5)
 
 
 def test_same_seed_same_run_and_different_seed_different_run():
@@ -95,6 +95,18 @@ def test_same_seed_same_run_and_different_seed_different_run():
     c = simulate_run("default", ("ir", "joist"), 4, "slam", method_options={"particles": 30})
     np.testing.assert_array_equal(a.estimates, b.estimates)
     assert not np.array_equal(a.estimates, c.estimates)
+
+
+def test_no_generator_means_seed_zero():
+    """FastSLAM follows the one default (msslam_teach.seeds.generator): rng=None runs as seed 0."""
+    steps = first_steps(4)
+    runs = [FastSLAM(WORLD, WORLD.start, FastSLAMConfig(particles=20), rng=r) for r in (None, 0, 1)]
+    for control, scan, _ in steps:
+        for f in runs:
+            f.step(control, scan)
+    a, b, c = (f.estimate() for f in runs)
+    np.testing.assert_array_equal(a, b)
+    assert not np.array_equal(a, c)
 
 
 def test_resampling_every_k_steps_and_by_ess():
@@ -160,31 +172,23 @@ def test_all_sensors_track_the_route_better_than_none():
     assert (d < 4.0).sum() >= 5
 
 
-def test_slam_panels_draw_and_the_widget_drives_them():
+def test_the_slam_panel_runs_the_book_run_and_a_zero_weight_switches_a_sensor_off():
     import matplotlib.pyplot as plt
 
-    from msslam_teach.slam.ekf_slam import two_hypothesis_case
-    from msslam_teach.experiments import run_experiment
-    from msslam_teach.slam.experiments import FIGURES
-    from msslam_teach.viz.slam_panels import covariance_ellipse, plot_kidnap, plot_table, plot_two_hypotheses, slam_panel, slam_widget
+    from msslam_teach.experiments.book_runs import slam_run
+    from msslam_teach.viz.slam_panels import slam_panel
 
-    e = covariance_ellipse([1.0, 2.0], np.diag([4.0, 1.0]), nsigma=1.0)
-    assert np.allclose(e[:, 0].max(), 3.0, atol=0.01) and np.allclose(e[:, 1].max(), 3.0, atol=0.01)
-    axes, run = slam_panel(ir=False, joist=True, light=True, particles=30, seed=1)
-    assert run.experiment.sensors == ("joist", "light") and len(axes[1].lines) >= 1
-    weak = slam_panel(ir=False, joist=False, light=True, particles=30, seed=1, light_weight=0.0)[1]
+    run = slam_run(("joist", "light"), particles=30, seed=1)
+    assert run.sensors == ("joist", "light") and len(run.particles) == run.estimates.shape[0]
+    weak = slam_run(("light",), particles=30, seed=1, light_weight=0.0)
     # a weight of 0 in the table switches the light off: the run is prediction only
     assert weak.slam.last_weights.keys() == {"light"} and weak.metrics["mse"] != run.metrics["mse"]
-    plot_kidnap(run_experiment(FIGURES["C.3"], 0, particles=40))
-    plot_two_hypotheses(two_hypothesis_case(particles=500))
-    out = {"config": {"table": "6.1", "fusion": "product", "seeds": [0, 1]},
-           "rows": {"a": {"label": "A", "thesis": {"mse": 3.0}, "summary": {"mse": {"mean": 2.0, "ci_low": 1.0, "ci_high": 3.0}}, "values": {"mse": [1.5, 2.5]}}}}
-    ax = plot_table(out)
-    assert len(ax.patches) == 1
-    w = slam_widget()
-    w.children[0].value = False  # switch the IR off: the plot re-runs with joist + light
-    w.children[4].value = 20
-    assert w.kwargs["ir"] is False and w.kwargs["particles"] == 20
+    panel = slam_panel(particles=30, seed=1)
+    assert panel.redraws == 1 and panel.run.sensors == ("ir", "joist", "light")
+    panel.controls["ir"].value = False  # switch the IR off: the panel re-runs with joist + light
+    assert panel.redraws == 2 and panel.run.sensors == ("joist", "light")
+    np.testing.assert_array_equal(panel.run.estimates, run.estimates)
+    assert panel.output.outputs[0]["data"]["image/png"]
     plt.close("all")
 
 

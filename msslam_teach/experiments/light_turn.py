@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from msslam_teach import checks
+from msslam_teach import checks, seeds
 from msslam_teach.localization.light_turn import TurnTracker, TurnTrackerConfig
 from msslam_teach.sim.light_scan import LightScanConfig, light_reading, light_scan
 
@@ -46,8 +46,7 @@ def track_turn(target: float, pose, sources, rate: float = float(np.deg2rad(3.0)
         ``commanded`` (the turn the commands alone add up to), ``steps``,
         and the per-step ``history`` of ``(true, estimate)``.
     """
-    if rng is None:
-        raise ValueError("track_turn needs rng (a numpy.random.Generator)")
+    rng = seeds.generator(rng)  # None: seed 0, the one default
     target = float(target)
     if not np.isfinite(target) or target <= 0:
         raise ValueError(f"target turn must be a finite angle > 0 rad, got {target!r}")

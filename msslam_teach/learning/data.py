@@ -18,6 +18,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from msslam_teach import seeds
 from msslam_teach.sim.route import plan_route
 from msslam_teach.world.builtin import load_map
 from msslam_teach.world.joists import JoistLayout
@@ -134,7 +135,7 @@ def uniform_samples(world, n: int = 2000, rng=None, pos_noise: float = 0.0, sens
     world = _world(world)
     n = _count("n", n)
     pos_noise, sensor_noise = _sigma("pos_noise", pos_noise), _sigma("sensor_noise", sensor_noise)
-    rng = np.random.default_rng(rng)
+    rng = seeds.generator(rng)
     true_xy = rng.uniform(0.0, 1.0, size=(n, 2)) * np.array(world.size)
     return _record(world, true_xy, pos_noise, sensor_noise, rng, ordered=False)
 
@@ -218,7 +219,7 @@ def path_samples(world, n: int = 2000, rng=None, path="route", pos_noise: float 
     world = _world(world)
     n = _count("n", n)
     pos_noise, sensor_noise = _sigma("pos_noise", pos_noise), _sigma("sensor_noise", sensor_noise)
-    rng = np.random.default_rng(rng)
+    rng = seeds.generator(rng)
     true_xy = points_along(path_waypoints(world, path), n)
     return _record(world, true_xy, pos_noise, sensor_noise, rng, ordered=True)
 
@@ -254,7 +255,7 @@ def split_indices(n: int, rng=None, fractions=(0.7, 0.15, 0.15)) -> Split:
         raise ValueError(f"fractions must be three positive numbers summing to 1, got {fractions!r}")
     if n < 3:
         raise ValueError(f"splitting into training, validation and test sets needs at least 3 samples, got {n}")
-    order = np.random.default_rng(rng).permutation(n)
+    order = seeds.generator(rng).permutation(n)
     n_val = max(1, int(round(f[1] * n)))
     n_test = max(1, int(round(f[2] * n)))
     n_train = n - n_val - n_test

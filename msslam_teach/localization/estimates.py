@@ -18,6 +18,7 @@ import warnings
 import numpy as np
 from scipy.cluster.vq import kmeans2, vq
 
+from msslam_teach import seeds
 from msslam_teach.localization.particles import ParticleSet, systematic_resample, weighted_sum
 
 
@@ -90,10 +91,7 @@ def kmeans_clusters(particles: ParticleSet, k: int = 3, rng=None, iterations: in
     """
     if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
         raise ValueError(f"k must be a whole number of clusters >= 1, got {k!r}")
-    if rng is None:
-        rng = np.random.default_rng(0)
-    elif not isinstance(rng, np.random.Generator):
-        rng = np.random.default_rng(rng)
+    rng = seeds.generator(rng)
     xy = particles.xy
     k = min(int(k), particles.n)
     w = particles.weights() if weights is None else weights

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from msslam_teach import checks
+from msslam_teach import checks, seeds
 from msslam_teach.localization.estimates import circular_mean
 from msslam_teach.localization.particles import check_count, get_resampler, normalized_weights
 from msslam_teach.world.geometry import wrap_angle
@@ -148,9 +148,7 @@ class TurnTracker:
     def __init__(self, light_map, config: TurnTrackerConfig | None = None, rng: np.random.Generator | None = None):
         self.light_map = _signal(light_map, "light_map")
         self.config = config or TurnTrackerConfig()
-        if rng is None:
-            raise ValueError("TurnTracker needs rng (a numpy.random.Generator)")
-        self.rng = rng
+        self.rng = rng = seeds.generator(rng)  # None: seed 0, the one default
         self._resample = get_resampler(self.config.resampler)
         # Alg. 10 line 5: P = zeros(N) + randn(N) σ
         self.turns = self.config.turn_sigma * rng.standard_normal(self.config.particles)

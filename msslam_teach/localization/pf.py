@@ -32,6 +32,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from msslam_teach import seeds
 from msslam_teach.localization.estimates import ESTIMATORS, circular_mean, extract_estimate
 from msslam_teach.localization.fusion import RULES, check_weights, fuse, fuse_log
 from msslam_teach.localization.kidnap import KidnapConfig, KidnapDetector, cloud_likelihood
@@ -174,7 +175,8 @@ class ParticleFilter:
     start : (3,) array
         The start pose (used unless ``config.unknown_start``).
     config : PFConfig
-    rng : numpy.random.Generator
+    rng : numpy.random.Generator, seed or None
+        The particles' stream (None: seed 0, :func:`msslam_teach.seeds.generator`).
     recorder : Recorder, optional
         Receives ``particles`` ``(P, 3)`` every step and ``kidnap`` (the
         step) on every alarm.
@@ -196,8 +198,7 @@ class ParticleFilter:
     """
 
     def __init__(self, world, models: dict, start, config: PFConfig | None = None, rng: np.random.Generator | None = None, recorder=None):
-        if rng is None or not isinstance(rng, np.random.Generator):
-            raise ValueError(f"ParticleFilter needs rng, a numpy.random.Generator, got {type(rng).__name__}")
+        rng = seeds.generator(rng)
         self.world = world
         self.config = config or PFConfig()
         self.rng = rng
@@ -468,7 +469,7 @@ def make_pf(world, start, sensors=("ir", "joist", "light"), rng=None, recorder=N
         Sensors the filter may use: every registered scan sensor with a
         model (built in: ``ir, joist, light, compass``) weights the
         particles; ``gyro`` and ``encoder`` drive the prediction.
-    rng : numpy.random.Generator
+    rng : numpy.random.Generator, seed or None (None: seed 0)
     recorder : Recorder, optional
     options : dict
         ``particles``, ``resample`` (resampler name) or ``resampler``,
@@ -487,8 +488,7 @@ def make_pf(world, start, sensors=("ir", "joist", "light"), rng=None, recorder=N
     opts = dict(options)
     for ignored in ("map", "sensors", "seed", "json", "method"):
         opts.pop(ignored, None)
-    if rng is None:
-        raise ValueError("make_pf needs rng, a numpy.random.Generator")
+    rng = seeds.generator(rng)
     noise = opts.pop("noise", None)
     model_options = opts.pop("model_options", {}) or {}
     kw = {}

@@ -23,6 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from msslam_teach import seeds
 from msslam_teach.io.types import Reading
 
 
@@ -338,13 +339,8 @@ def check_count(n) -> int:
 
 
 def as_generator(rng) -> np.random.Generator:
-    if isinstance(rng, np.random.Generator):
-        return rng
-    if rng is None or isinstance(rng, (int, np.integer, np.random.SeedSequence)):
-        if rng is None:
-            raise ValueError("a numpy.random.Generator or an integer seed is required (got None)")
-        return np.random.default_rng(rng)
-    raise ValueError(f"rng must be a numpy.random.Generator or an integer seed, got {type(rng).__name__}")
+    """``rng`` as a Generator: :func:`msslam_teach.seeds.generator` (None: seed 0; a bad type: ValueError)."""
+    return seeds.generator(rng)
 
 
 def _draw_cells(grid: GridSpec, probs: np.ndarray, n: int, rng: np.random.Generator):

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from msslam_teach import checks
+from msslam_teach import checks, seeds
 from msslam_teach.world.geometry import ray_cast
 
 
@@ -150,7 +150,9 @@ def light_scan(pose, sources, config: LightScanConfig | None = None, rng: np.ran
     sources : sequence of LightSource (one or two, or more)
     config : LightScanConfig, optional
     rng : numpy.random.Generator, optional
-        Needed when ``config.noise_sigma > 0``.
+        The noise's stream when ``config.noise_sigma > 0`` (None: seed 0, the
+        one default of :func:`msslam_teach.seeds.generator`; pass one generator to
+        draw fresh noise call after call).
     walls : (W, 4) array, optional
 
     Returns
@@ -164,9 +166,7 @@ def light_scan(pose, sources, config: LightScanConfig | None = None, rng: np.ran
     pose = np.asarray(pose, dtype=float)
     clean = intensity(pose, pose[2] + config.angles, sources, config, walls)
     if config.noise_sigma > 0:
-        if rng is None:
-            raise ValueError("light_scan with noise_sigma > 0 needs rng (a numpy.random.Generator)")
-        clean = clean + config.noise_sigma * rng.standard_normal(clean.size)
+        clean = clean + config.noise_sigma * seeds.generator(rng).standard_normal(clean.size)
     return clean
 
 
@@ -176,9 +176,7 @@ def light_reading(pose, sources, config: LightScanConfig | None = None, rng: np.
     pose = np.asarray(pose, dtype=float)
     value = float(intensity(pose, np.array([pose[2]]), sources, config, walls)[0])
     if config.noise_sigma > 0:
-        if rng is None:
-            raise ValueError("light_reading with noise_sigma > 0 needs rng (a numpy.random.Generator)")
-        value += config.noise_sigma * float(rng.standard_normal())
+        value += config.noise_sigma * float(seeds.generator(rng).standard_normal())
     return value
 
 

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from msslam_teach import seeds
 from msslam_teach.io.source import RobotSource
 from msslam_teach.io.types import SENSORS, Reading, Scan
 from msslam_teach.sim import sensors as simsensors
@@ -43,8 +44,8 @@ class Simulator(RobotSource):
         self.world = world
         self.config = config or SimConfig()
         self.seed = seed
-        children = np.random.SeedSequence(seed).spawn(len(_STREAMS))
-        self._rng = {name: np.random.default_rng(ss) for name, ss in zip(_STREAMS, children)}
+        # stream i is child (i,) of the seed, as SeedSequence(seed).spawn(len(_STREAMS))[i] would be
+        self._rng = {name: np.random.default_rng(seeds.child(seed, (i,))) for i, name in enumerate(_STREAMS)}
         # sensors registered from outside (msslam_teach.sensing.registry): their own simulate and stream
         self._extra = {s: simsensors.registered_simulator(s) for s in self.config.sensors if s not in SENSORS}
         self._rng.update({s: simsensors.sensor_stream(seed, s) for s in self._extra})

@@ -15,6 +15,7 @@ import zlib
 
 import numpy as np
 
+from msslam_teach import seeds
 from msslam_teach.io.types import RangeScan
 from msslam_teach.sensing.registry import _mark_builtin, get_sensor, register_sensor, sensor_names
 from msslam_teach.sim.config import NoiseConfig
@@ -80,9 +81,7 @@ def sensor_stream(seed, name: str) -> np.random.Generator:
     whatever other sensors are on, so paired comparisons with and without
     the sensor stay paired.
     """
-    root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    key = (1 << 32) + zlib.crc32(name.encode("utf-8"))
-    return np.random.default_rng(np.random.SeedSequence(root.entropy, spawn_key=tuple(root.spawn_key) + (key,), pool_size=root.pool_size))
+    return np.random.default_rng(seeds.child(seed, ((1 << 32) + zlib.crc32(name.encode("utf-8")),)))
 
 
 def registered_simulator(name: str):

@@ -189,9 +189,7 @@ class FastSLAM:
                  sensor_options: dict | None = None, algorithms: dict | None = None):
         self.world = world
         self.config = config or FastSLAMConfig()
-        if rng is None:
-            raise ValueError("FastSLAM needs a numpy.random.Generator or an integer seed (rng=...)")
-        self.rng = seeds.generator(rng)  # a Generator as it is, a seed through the library's one helper
+        self.rng = seeds.generator(rng)  # a Generator as it is, a seed through it, None as seed 0 (the one default)
         self._estimate_rng = np.random.default_rng(self.rng.integers(2**63))
         self.recorder = recorder
         self.factories = dict(algorithms or {})

@@ -27,6 +27,7 @@ import math
 import numpy as np
 from scipy.stats import norm
 
+from msslam_teach import seeds
 from msslam_teach.io.types import SENSORS, Control
 from msslam_teach.localization.particles import RESAMPLERS, effective_sample_size, filter_weights, normalized_weights
 from msslam_teach.localization.pf import make_pf
@@ -57,7 +58,7 @@ def run_with_weights(seed: int = 3, sensors=SENSORS, particles: int = 100, kidna
     """
     world = load_map(map)
     sim = Simulator(world, SimConfig(sensors=tuple(sensors) + tuple(s for s in ("gyro", "encoder") if s not in sensors), kidnap=kidnap), seed=seed)
-    rng = np.random.default_rng(np.random.SeedSequence(seed).spawn(1)[0].spawn(1)[0])
+    rng = seeds.stream(seed, "method")
     pf = make_pf(world, world.start, tuple(sensors), rng, particles=particles, **options)
     weights, ess, w_avg, clouds, truth = [], [], [], [], []
     for turn, drive in sim.planned_controls():
