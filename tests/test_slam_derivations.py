@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from msslam_teach.viz import slam_book as sb
+from msslam_teach.experiments import book_runs as br
 from msslam_teach.viz import slam_derivations as sd
 
 
@@ -16,7 +16,7 @@ def closing():
 
 def test_joist_hits_of_a_lap():
     """19 of the lap's 64 readings hit a joist: 17 on the bottom leg's joist, 2 at crossings (y = 45 on both vertical legs)."""
-    hits = sd.joist_hits(sb.run_slam(("joist",), seed=0))
+    hits = sd.joist_hits(br.run_slam(("joist",), seed=0))
     assert hits["readings"] == 64
     assert (hits["hits"], hits["along"], hits["crossing"]) == (19, 17, 2)
     assert np.allclose(np.sort(hits["crossing_at"][:, 0]), [10.0, 90.0]) and np.allclose(hits["crossing_at"][:, 1], 45.0)
@@ -24,7 +24,7 @@ def test_joist_hits_of_a_lap():
 
 def test_joist_hits_needs_joist_readings():
     with pytest.raises(ValueError, match="no joist readings"):
-        sd.joist_hits(sb.run_slam(("ir",), seed=0))
+        sd.joist_hits(br.run_slam(("ir",), seed=0))
 
 
 def test_loop_closure_is_on_lap_two_at_an_early_corner(closing):
@@ -72,7 +72,7 @@ def test_forget_landmarks_wipes_only_near_points_and_only_at_its_step():
 
 
 def test_bad_arguments():
-    run = sb.run_slam(("ir",), seed=0)
+    run = br.run_slam(("ir",), seed=0)
     with pytest.raises(ValueError, match="early"):
         sd.find_loop_closure(run, lap_steps=64, early=0)
     assert sd.find_loop_closure(run, lap_steps=64) is None  # one lap: nothing after it

@@ -23,7 +23,7 @@ from abc import ABC, abstractmethod
 from collections import defaultdict
 from pathlib import Path
 
-import numpy as np
+from msslam_teach.io.record import Record
 
 MODES = ("live", "file", "movie", "last")
 
@@ -54,8 +54,8 @@ class Visualization(ABC):
         return {k: list(v) for k, v in self.data.items()}
 
 
-class Recorder:
-    """Collects ``add(kind, data)`` calls and drives the visualizations.
+class Recorder(Record):
+    """Collects ``add(kind, data)`` calls (its store, ``history``, is :class:`~msslam_teach.io.record.Record`'s) and drives the visualizations.
 
     Parameters
     ----------
@@ -75,15 +75,14 @@ class Recorder:
             raise ValueError(f"recorder every must be >= 1 step, got {every!r}")
         if mode == "file" and outdir is None:
             raise ValueError("recorder mode 'file' needs an outdir")
+        super().__init__()
         self.mode = mode
         self.every = int(every)
         self.outdir = Path(outdir) if outdir is not None else None
         self.figsize = figsize
         self.visualizations: list[Visualization] = []
-        self.history = defaultdict(list)
         self.frames: list[list[dict]] = []
         self.files: list[Path] = []
-        self.steps = 0
         self._live_handle = None
 
     def subscribe(self, viz: Visualization) -> Visualization:
@@ -93,19 +92,13 @@ class Recorder:
 
     def add(self, kind: str, data) -> None:
         """Record one item of ``kind`` (e.g. ``"estimate"``, ``"particles"``)."""
-        if isinstance(data, np.ndarray):
-            data = data.copy()
-        self.history[kind].append(data)
+        data = super().add(kind, data)
         for viz in self.visualizations:
             viz.new_data(kind, data)
 
-    def latest(self, kind: str, default=None):
-        items = self.history.get(kind)
-        return items[-1] if items else default
-
     def step(self) -> None:
         """Mark the end of a step: draw, save or keep a frame as the mode says."""
-        self.steps += 1
+        super().step()
         if self.steps % self.every:
             return
         if self.mode == "file":

@@ -54,7 +54,7 @@ def joist_hits(run, threshold: float = 0.5) -> dict:
         the turn onto it included), ``crossing`` (the other hits: crossings), ``crossing_at`` ``(k, 2)`` true positions of the
         crossing hits, ``along_steps`` (steps of the leg along a joist).
     """
-    from msslam_teach.viz.slam_book import joist_leg
+    from msslam_teach.slam.book_runs import joist_leg
 
     values = np.array([np.nan if s.get("joist") is None else float(s.get("joist").data) for s in run.scans])
     if not np.isfinite(values).any():
@@ -192,8 +192,9 @@ def loop_closure_runs(seed: int = 0, laps: int = 2, early: int = 16, radius: flo
         particles), ``error``/``forgot_error`` and ``spread``/``forgot_spread``
         ``(T,)`` (position error and the cloud's RMS spread per step).
     """
+    from msslam_teach.experiments.book_runs import run_slam
     from msslam_teach.slam.training import repeat_route
-    from msslam_teach.viz.slam_book import load_map, run_slam
+    from msslam_teach.world.builtin import load_map
 
     if isinstance(laps, bool) or not isinstance(laps, (int, np.integer)) or laps < 2:
         raise ValueError(f"laps must be a whole number >= 2 (a loop closes on a later lap), got {laps!r}")

@@ -9,7 +9,7 @@ coordinate is y); ``angle = pi/2`` makes them run along y.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -69,6 +69,22 @@ class JoistLayout:
         bool or ndarray of bool
         """
         return np.mod(self.across(x, y), self.period) < self.width
+
+    def near(self, x, y, tol: float = 0.0):
+        """Whether each point lies over a joist widened by ``tol`` in on either side (``tol = 0``: :meth:`is_joist`, edges included)."""
+        u = np.mod(self.across(x, y), self.period)
+        return (u < self.width + tol) | (u > self.period - tol)
+
+    def parallel(self, heading, tol: float = 0.1):
+        """Whether each heading (rad) runs along the joists, within ``tol`` rad either way.
+
+        The joists run along ``(cos Jθ, -sin Jθ)`` (across them is ``(sin Jθ, cos Jθ)``).
+        """
+        return np.abs(np.sin(np.asarray(heading, dtype=float) + self.angle)) < tol
+
+    def shifted(self, shift: float) -> JoistLayout:
+        """The same joists moved ``shift`` in across their direction (offset ``Jd + shift``)."""
+        return replace(self, offset=float(self.offset) + float(shift))
 
     def to_dict(self) -> dict:
         return {"spacing": self.spacing, "width": self.width, "offset": self.offset, "angle": self.angle}
