@@ -33,6 +33,64 @@ def test_every_command_builds_its_options_without_heavy_imports():
     assert _heavy_after("from msslam_teach import cli\ncli.build_parser('*')") == []
 
 
+_PARSE = (
+    "from msslam_teach import cli\n"
+    "p = cli.build_parser('{cmd}')\n"
+    "p.format_help()\n"
+    "a = p.parse_args({argv!r})\n"
+    "print('SENSORS=' + ','.join(a.sensors))\n"
+    "print('LOADED=' + ','.join(m for m in ('msslam_teach.sensing', 'msslam_teach.sim', 'importlib.metadata') if m in sys.modules))"
+)
+
+
+def _parse_in_fresh_process(cmd, argv, env=None):
+    code = "import sys\n" + _PARSE.format(cmd=cmd, argv=argv)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300, env=env)
+    assert proc.returncode == 0, proc.stderr
+    out = dict(line.split("=", 1) for line in proc.stdout.splitlines() if "=" in line)
+    return out["SENSORS"], out["LOADED"]
+
+
+@pytest.mark.parametrize(
+    "cmd, argv",
+    [
+        ("simulate", ["simulate", "--sensors", "ir,joist,compass", "--fail", "joist@5-9", "--method", "pf"]),
+        ("slam", ["slam", "--sensors", "light"]),
+        ("localize", ["localize", "--method", "grid", "--sensors", "none"]),
+        ("simulate", ["simulate"]),  # the default sensors
+    ],
+)
+def test_parsing_built_in_sensors_imports_no_sensor_model_and_scans_no_entry_points(cmd, argv):
+    """--help and parsing name the built-in sensors statically; the registry (and its plugin scan) waits for the run."""
+    sensors, loaded = _parse_in_fresh_process(cmd, argv)
+    assert loaded == ""
+    given = argv[argv.index("--sensors") + 1] if "--sensors" in argv else "ir,joist,light"
+    assert sensors == ("" if given == "none" else given)
+
+
+def test_a_sensor_not_built_in_asks_the_registry_and_loads_the_plugins():
+    import os
+    from pathlib import Path
+
+    plugin = Path(__file__).parent / "plugins" / "ext_sensor.py"
+    env = {k: v for k, v in os.environ.items() if k != "MSSLAM_SENSOR_PLUGINS"} | {"MSSLAM_SENSOR_PLUGINS": str(plugin)}
+    sensors, loaded = _parse_in_fresh_process("simulate", ["simulate", "--sensors", "ir,ext_fix"], env)
+    assert sensors == "ir,ext_fix" and "msslam_teach.sensing" in loaded.split(",")
+    sensors, loaded = _parse_in_fresh_process("simulate", ["simulate", "--sensors", "all"], env)
+    assert sensors.split(",")[:4] == ["ir", "joist", "light", "compass"] and "ext_fix" in sensors.split(",")
+
+
+def test_the_parser_s_static_sensor_names_are_the_registry_s():
+    from msslam_teach.commands import _common
+    from msslam_teach.sensing import registry
+    from msslam_teach.sim.sensors import BUILTIN_SCAN
+
+    assert _common.BUILTIN_SENSORS == BUILTIN_SCAN
+    assert all(registry.is_builtin(name) for name in _common.BUILTIN_SENSORS)
+    assert _common.cli_sensors()[: len(BUILTIN_SCAN)] == BUILTIN_SCAN
+    assert (_common.PLUGIN_ENV, _common.ENTRY_POINT_GROUP) == (registry.PLUGIN_ENV, registry.ENTRY_POINT_GROUP)
+
+
 def test_simulate_runs_without_torch_scipy_stats_or_matplotlib(tmp_path):
     code = ("from msslam_teach import cli\nimport contextlib, io\nbuf = io.StringIO()\n"
             "with contextlib.redirect_stdout(buf):\n    assert cli.main(['simulate', '--json']) == 0\n"
@@ -66,7 +124,7 @@ def test_bench_cli_figures_are_fresh_processes_beside_the_numpy_import(monkeypat
     from msslam_teach.bench import bench_cli
 
     calls = []
-    cost = {"import_numpy": 0.2, "help": 0.3, "simulate": 0.5}
+    cost = {"import_numpy": 0.2, "help": 0.3, "simulate_help": 0.35, "simulate": 0.5}
 
     def fake_wall(cmd):
         name = next(k for k, v in bench_cli.COMMANDS.items() if v == cmd)
@@ -75,7 +133,7 @@ def test_bench_cli_figures_are_fresh_processes_beside_the_numpy_import(monkeypat
 
     monkeypatch.setattr(bench_cli, "_wall", fake_wall)
     out = bench_cli.run(quick=True)
-    assert calls[:3] == ["import_numpy", "help", "simulate"] and len(calls) == 3 * (1 + out["rounds"])
+    assert calls[:4] == ["import_numpy", "help", "simulate_help", "simulate"] and len(calls) == 4 * (1 + out["rounds"])
     assert out["help_over_numpy_import"] == pytest.approx(out["help_seconds"] / out["import_numpy_seconds"])
     assert out["help_within_goal"] is (out["help_seconds"] <= 0.5)
     assert out["simulate_within_goal"] is True

@@ -1,11 +1,14 @@
-"""Start-up of the command line: ``msslam-teach --help`` and ``simulate`` beside ``python -c "import numpy"``.
+"""Start-up of the command line: ``msslam-teach --help``, ``simulate --help`` and ``simulate`` beside ``python -c "import numpy"``.
 
 Each command runs in a fresh Python process, as a user's shell would start
 it, and the three are timed in turns within each round so that a busy
 machine slows them alike; the figures are medians of wall time over the
-rounds. The goals (issue: a fast start) are 0.5 s for ``--help`` and 1 s for
-``simulate`` on a quiet machine; compare the ratios to the NumPy import
-when the machine is busy.
+rounds. The goals (issue: a fast start) are 0.5 s for ``--help`` and
+``simulate --help`` (a subcommand's parser, with ``--sensors``, ``--method``
+and ``--map``: it names the built-in sensors without importing the sensor
+models or scanning the plugin entry points) and 1 s for ``simulate`` on a
+quiet machine; compare the ratios to the NumPy import when the machine is
+busy.
 """
 
 from __future__ import annotations
@@ -19,9 +22,10 @@ import numpy as np
 COMMANDS = {
     "import_numpy": [sys.executable, "-c", "import numpy"],
     "help": [sys.executable, "-m", "msslam_teach", "--help"],
+    "simulate_help": [sys.executable, "-m", "msslam_teach", "simulate", "--help"],
     "simulate": [sys.executable, "-m", "msslam_teach", "simulate"],
 }
-GOALS = {"help": 0.5, "simulate": 1.0}
+GOALS = {"help": 0.5, "simulate_help": 0.5, "simulate": 1.0}
 HEAVY = ("torch", "scipy.stats", "matplotlib", "matplotlib.pyplot", "sklearn", "tqdm", "ipywidgets")
 
 _PROBE = """

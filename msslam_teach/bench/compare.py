@@ -13,6 +13,10 @@ version is slower).
 
 The benchmark's own code is the checkout's: compare versions whose
 ``bench_<area>.py`` measure the same thing (``git diff`` them first).
+``--only cli`` is the exception: the commands of *this* checkout's
+:data:`msslam_teach.bench.bench_cli.COMMANDS` are started in fresh
+processes of both checkouts, the two versions of one command moments apart,
+so a command the earlier benchmark did not time is compared too.
 """
 
 from __future__ import annotations
@@ -39,14 +43,20 @@ def bench_json(tree: str, only: str, quick: bool) -> dict:
 
 
 def _timed(results: dict) -> dict:
-    """``{"area.figure": seconds-like value}`` of the figures whose unit is time."""
+    """``{"area.figure": value}`` of the figures whose unit is time (nested figures as ``area.group.figure``)."""
     out = {}
-    for area, figures in results.items():
-        if area == "machine" or not isinstance(figures, dict):
-            continue
+
+    def walk(prefix, figures, parent_unit):
         for name, value in figures.items():
-            if unit(name) in ("s", "ms", "/s") and isinstance(value, (int, float)) and not isinstance(value, bool):
-                out[f"{area}.{name}"] = float(value)
+            u = unit(name) or parent_unit
+            if isinstance(value, dict):
+                walk(f"{prefix}.{name}", value, u)
+            elif u in ("s", "ms", "/s") and isinstance(value, (int, float)) and not isinstance(value, bool):
+                out[f"{prefix}.{name}"] = float(value)
+
+    for area, figures in results.items():
+        if area != "machine" and isinstance(figures, dict):
+            walk(area, figures, "")
     return out
 
 
@@ -74,6 +84,40 @@ def compare(base: str, other: str, only: str, rounds: int = 3, quick: bool = Fal
     }
 
 
+def compare_cli(base: str, other: str, rounds: int = 9) -> dict:
+    """Wall time of every command of :data:`bench_cli.COMMANDS` under both checkouts, in turns; ratio other/base per round."""
+    import time
+
+    from msslam_teach.bench.bench_cli import COMMANDS
+
+    def wall(tree, cmd):
+        env = dict(os.environ, PYTHONPATH=os.path.abspath(tree))
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=env, cwd=os.path.abspath(tree))
+        took = time.perf_counter() - t0
+        if proc.returncode != 0:
+            raise RuntimeError(f"{' '.join(cmd)} in {tree} exited with {proc.returncode}: {proc.stderr.strip()[-300:]}")
+        return took
+
+    for cmd in COMMANDS.values():  # warm the file caches
+        wall(base, cmd), wall(other, cmd)
+    times = {name: {"base": [], "other": []} for name in COMMANDS}
+    for r in range(rounds):
+        for name, cmd in COMMANDS.items():
+            order = ("base", "other") if r % 2 == 0 else ("other", "base")
+            for label in order:
+                times[name][label].append(wall(base if label == "base" else other, cmd))
+    return {
+        f"cli.{name}_seconds": {
+            "base": float(np.median(t["base"])),
+            "other": float(np.median(t["other"])),
+            "other_over_base": float(np.median(np.array(t["other"]) / np.array(t["base"]))),
+            "rounds": rounds,
+        }
+        for name, t in times.items()
+    }
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="python -m msslam_teach.bench.compare", description=__doc__.splitlines()[0])
     ap.add_argument("--base", required=True, help="checkout of the earlier version (a git worktree)")
@@ -85,7 +129,13 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     if a.rounds < 1:
         ap.error(f"--rounds must be a whole number >= 1, got {a.rounds}")
-    out = compare(a.base, a.other, a.only, a.rounds, a.quick)
+    only = [n.strip() for n in a.only.split(",") if n.strip()]
+    out = {}
+    if "cli" in only:
+        out.update(compare_cli(a.base, a.other, a.rounds))
+    rest = ",".join(n for n in only if n != "cli")
+    if rest:
+        out.update(compare(a.base, a.other, rest, a.rounds, a.quick))
     if a.json:
         print(json.dumps(out, indent=1))
     else:

@@ -11,7 +11,11 @@ the helpers here, so they are checked one way everywhere:
   says on standard error what it adds for a kidnapping.
 
 This module imports only light modules (NumPy, the standard library), so
-building the parser stays fast.
+building the parser stays fast. Parsing names the built-in sensors from
+:data:`BUILTIN_SENSORS` without importing the sensor models or scanning the
+plugin entry points; the registry is asked (and the plugins loaded) only
+for a name that is not built in, for ``all``, and when a command runs
+(:func:`setup_run`).
 """
 
 from __future__ import annotations
@@ -29,6 +33,17 @@ SEED_MAX = 2**63 - 1
 """The largest seed (NumPy's seeds are non-negative integers)."""
 
 
+BUILTIN_SENSORS = ("ir", "joist", "light", "compass")
+"""The simulator's own scan sensors, in the registry's order (``tests/test_cli_startup.py`` checks
+that they are :data:`msslam_teach.sim.sensors.BUILTIN_SCAN`): what ``--sensors`` accepts without
+asking the registry."""
+
+PLUGIN_ENV = "MSSLAM_SENSOR_PLUGINS"
+ENTRY_POINT_GROUP = "msslam_teach.sensors"
+"""The registry's names for where plugins come from (:mod:`msslam_teach.sensing.registry`), repeated
+here so that a ``--help`` text does not import the sensor package."""
+
+
 def cli_sensors() -> tuple:
     """What ``--sensors`` may list: every scan sensor the simulator can produce, from the sensor
     registry (:mod:`msslam_teach.sensing.registry`): the built-in ``ir, joist, light, compass``
@@ -42,13 +57,8 @@ def cli_sensors() -> tuple:
 
 
 def _listed_sensors() -> str:
-    """The sensors for a ``--help`` text; a plugin that fails to load is reported when ``--sensors`` is read."""
-    try:
-        return ", ".join(cli_sensors())
-    except UserError:
-        from msslam_teach.io.types import SCAN_SENSORS
-
-        return ", ".join(SCAN_SENSORS) + " (a sensor plugin failed to load)"
+    """The sensors for a ``--help`` text: the built-in ones, and a pointer to the plugins' (not loaded for help)."""
+    return ", ".join(BUILTIN_SENSORS) + ", or a sensor a plugin registers"
 
 
 DEFAULT_SENSORS = "ir,joist,light"
@@ -105,6 +115,11 @@ def step_value(text, option) -> int:
 def sensors_value(text, option="--sensors") -> tuple:
     """``ir,joist,light`` → ``("ir", "joist", "light")``; ``none`` → ``()``; ``all`` → every sensor of :func:`cli_sensors`."""
     spec = str(text).strip()
+    if spec == "none":
+        return ()
+    names = [s.strip() for s in spec.split(",")]
+    if spec != "all" and len(set(names)) == len(names) and all(s in BUILTIN_SENSORS for s in names):
+        return tuple(names)  # built-in sensors only: no need to import the models or load plugins
     known = cli_sensors()  # loads the sensor plugins (a UserError naming one that fails)
     expected = f"expected a comma list of {', '.join(known)}, or none / all"
     if spec == "none":
@@ -143,7 +158,7 @@ def fail_value(text, option="--fail") -> Failure:
     name, sep, when = spec.partition("@")
     if not sep or not when or not name:
         raise UserError(form, option, spec)
-    if name not in cli_sensors():
+    if name not in BUILTIN_SENSORS and name not in cli_sensors():
         raise UserError(f"unknown sensor {name!r}; expected one of {', '.join(cli_sensors())}", option, spec)
     first, dash, last = when.partition("-")
     try:
@@ -195,8 +210,6 @@ def add_map(parser):
 
 
 def add_sensors(parser, default: str | None = DEFAULT_SENSORS, note: str = ""):
-    from msslam_teach.sensing.registry import ENTRY_POINT_GROUP, PLUGIN_ENV
-
     shown = default if default is not None else DEFAULT_SENSORS
     parser.add_argument("--sensors", default=default, type=_as_type(sensors_value, "--sensors"),
                         help=f"comma list of {_listed_sensors()}; or none / all (default {shown}){note}; gyro and encoder always feed the prediction; "
@@ -318,6 +331,7 @@ def setup_run(map_spec, sensors, failures=None, kidnap_step=None, method: str | 
     """
     from msslam_teach.world.builtin import load_map
 
+    cli_sensors()  # the command runs: load the sensor plugins now (a UserError naming one that fails)
     with user_input("--map", map_spec):
         world = load_map(map_spec)
     name = map_spec if isinstance(map_spec, str) else getattr(map_spec, "name", "custom")
@@ -547,7 +561,7 @@ def json_keys(*lines: str) -> str:
 
 
 __all__ = [
-    "cli_sensors", "DEFAULT_SENSORS", "FINDS_HEADING_BY_COMPASS", "add_exact_sensors", "Failure", "KIDNAP_RECOVERY", "RunSetup", "SEED_MAX", "UNITS", "add_fail", "add_json", "add_kidnap", "add_map",
+    "BUILTIN_SENSORS", "cli_sensors", "DEFAULT_SENSORS", "FINDS_HEADING_BY_COMPASS", "add_exact_sensors", "Failure", "KIDNAP_RECOVERY", "RunSetup", "SEED_MAX", "UNITS", "add_fail", "add_json", "add_kidnap", "add_map",
     "add_progress", "add_seed", "add_seeds", "add_sensors", "count_value", "detections_of", "emit", "fail_value", "file_to_write", "fmt_interval", "fmt_value",
     "json_keys", "kidnap_report", "kidnap_target", "map_value", "note", "output_file", "seed_value", "seeds_value", "sensors_value", "setup_run",
     "show_progress", "step_value", "unit_of",

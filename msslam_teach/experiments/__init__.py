@@ -3,7 +3,6 @@
 from msslam_teach.experiments.baselines import DeadReckoning
 from msslam_teach.experiments.methods import METHODS, get_method, method_names
 from msslam_teach.experiments.runner import ExperimentTask, RunResult, run, run_experiment
-from msslam_teach.experiments.simulate import SimulationTask, parse_sensors, simulate_run
 from msslam_teach.experiments.sweep import SweepResult, paired_difference, summarize, sweep
 from msslam_teach.metrics import heading_errors, position_errors, trajectory_metrics
 
@@ -27,3 +26,15 @@ __all__ = [
     "sweep",
     "trajectory_metrics",
 ]
+
+_LAZY = {"SimulationTask", "parse_sensors", "simulate_run"}
+"""Names of :mod:`msslam_teach.experiments.simulate`, imported on first use: it imports the simulator
+and with it every sensor model, which the command line's parser (``experiments.methods``) must not."""
+
+
+def __getattr__(name):
+    if name in _LAZY:
+        from msslam_teach.experiments import simulate
+
+        return getattr(simulate, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
