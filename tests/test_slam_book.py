@@ -80,6 +80,15 @@ def test_history_passes_everything_to_a_movie_recorder():
     assert len(movie.frames) == int(np.ceil(run.estimates.shape[0] / 10))
     assert np.array_equal(view.data["particles"][-1], run.particles[-1])
     assert len(view.data["estimate"]) == run.estimates.shape[0]
+    # one store: the run's clouds are the recorder's history, not a second copy
+    T = run.estimates.shape[0]
+    assert len(movie.history["particles"]) == T and all(a is b for a, b in zip(run.particles, movie.history["particles"]))
+    assert len(movie.history["log_weights"]) == T and movie.history["landmarks"][0].shape == (0, 2)
+    # a recorder used again keeps both runs; each run gets only its own steps
+    again = br.run_slam(("joist",), seed=2, particles=20, recorder=movie)
+    assert len(movie.history["particles"]) == 2 * T and len(again.particles) == T
+    assert all(a is b for a, b in zip(again.particles, movie.history["particles"][T:]))
+    assert not np.array_equal(again.particles[-1], run.particles[-1])
 
 
 def test_run_slam_knobs_reach_the_filter():
@@ -386,6 +395,17 @@ def test_joist_leg_is_the_bottom_leg():
     shifted = sbr.shifted_joists("default", 8.0)
     assert shifted.joists.offset == builtin_map("default").joists.offset + 8.0
     assert not sbr.joist_leg(shifted, run.truth).any()
+    # the geometry is the joist layout's own: shifted moves the pattern across the joists, near widens is_joist, parallel reads the angle
+    from msslam_teach.world.joists import JoistLayout
+
+    j = JoistLayout(spacing=16.0, width=2.0, offset=1.0, angle=np.pi / 2)  # joists along y: the test coordinate is x
+    x, y = np.linspace(-40.0, 40.0, 801), np.full(801, 7.0)
+    assert np.array_equal(j.shifted(3.0).is_joist(x, y), j.is_joist(x + 3.0, y)) and j.shifted(3.0).offset == 4.0
+    assert np.array_equal(j.near(x, y, 0.0), j.is_joist(x, y))
+    # the joist at x in [-1, 1): 0.4 in beyond either edge is near within 0.5 in, not within 0.3 in; 5 in away is not near
+    px, py = np.array([1.4, -1.4, 5.0]), np.zeros(3)
+    assert j.near(px, py, 0.5).tolist() == [True, True, False] and j.near(px, py, 0.3).tolist() == [False, False, False]
+    assert j.parallel(np.array([np.pi / 2, -np.pi / 2, 0.0, np.pi / 2 + 0.2])).tolist() == [True, True, False, False]
 
 
 def test_track_errors_split_the_error(ir_run):

@@ -52,11 +52,13 @@ class History:
     inner : Recorder, optional
         The store (give it fresh: one recorder per run); every ``add`` and
         ``step`` goes to it, so its ``MapView`` can draw the particle cloud.
+        What it held before is not this run's: :meth:`kept` skips it.
     """
 
     def __init__(self, inner=None):
         self.inner = inner
         self.record = inner if inner is not None else Record()
+        self._before = {kind: len(items) for kind, items in self.record.history.items()}
         self.slam = None
         self.scans: list = []
         self._this_step: set = set()
@@ -69,6 +71,10 @@ class History:
     @property
     def steps(self) -> int:
         return self.record.steps
+
+    def kept(self, kind: str) -> list:
+        """The items of ``kind`` added since this history was made (a reused recorder's earlier items left out)."""
+        return list(self.record.history.get(kind, [])[self._before.get(kind, 0) :])
 
     # the FastSLAM hook side
     def attach(self, slam) -> None:

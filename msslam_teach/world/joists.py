@@ -71,7 +71,7 @@ class JoistLayout:
         return np.mod(self.across(x, y), self.period) < self.width
 
     def near(self, x, y, tol: float = 0.0):
-        """Whether each point lies over a joist widened by ``tol`` in on either side (``tol = 0``: :meth:`is_joist`, edges included)."""
+        """Whether each point lies over a joist widened by ``tol`` in on either side (``tol = 0`` is :meth:`is_joist`)."""
         u = np.mod(self.across(x, y), self.period)
         return (u < self.width + tol) | (u > self.period - tol)
 
