@@ -42,6 +42,7 @@ from msslam_teach.slam.experiments import (
 )
 from msslam_teach.slam.fastslam import DEFAULT_ESTIMATE
 from msslam_teach.slam.training import DEVELOPMENT_DESIGNS, DEVELOPMENT_RECORD, DEVELOPMENT_SEEDS, RerunComparison, _comparison_tables, development_task
+from msslam_teach.slam.training import FIG613_RECORD, FIG613_SEEDS, fig613_task
 
 
 @dataclass
@@ -321,6 +322,35 @@ def record_development_runs(path=DEVELOPMENT_RECORD, seeds=DEVELOPMENT_SEEDS, ex
     res = sweep(task, list(seeds), executor=executor, progress=progress)
     record = {"what": "chapter 7 (§6.3) development runs: RerunComparison per seed, MSE in in²",
               "designs": [d.key for d in task.designs], "drives": list(task.drives), "seeds": list(res.seeds), "rows": res.rows}
+    Path(path).write_text(json.dumps(record, indent=1) + "\n")
+    return Path(path)
+
+
+def _library_commit() -> dict:
+    """The library's git commit and its uncommitted files (empty outside a git checkout)."""
+    import subprocess
+
+    here = Path(__file__).resolve().parents[1]
+
+    def git(*args):
+        try:
+            return subprocess.run(["git", *args], cwd=here, capture_output=True, text=True, check=True).stdout.strip()
+        except (OSError, subprocess.CalledProcessError):
+            return ""
+
+    dirty = [line[3:] for line in git("status", "--porcelain", "--", ".").splitlines() if line[3:].endswith(".py")]
+    return {"commit": git("rev-parse", "HEAD"), "uncommitted": dirty}
+
+
+def record_fig613_runs(path=FIG613_RECORD, seeds=FIG613_SEEDS, executor=None, progress: bool = True):
+    """Run :func:`~msslam_teach.slam.training.fig613_task` on ``seeds`` and write every seed's row to ``path`` (JSON),
+    with the library commit it ran at. Returns the path."""
+    task = fig613_task()
+    library = _library_commit()  # when the runs start
+    res = sweep(task, list(seeds), executor=executor, progress=progress, label="Fig. 6.13")
+    record = {"what": "chapter 7 Fig. 6.13 runs on the reported seeds: RerunComparison per seed, MSE in in²",
+              "designs": [d.key for d in task.designs], "drives": list(task.drives), "seeds": list(res.seeds), **library,
+              "rows": res.rows}
     Path(path).write_text(json.dumps(record, indent=1) + "\n")
     return Path(path)
 

@@ -678,3 +678,52 @@ def development_table(path=DEVELOPMENT_RECORD) -> dict:
     out = _comparison_tables(task, record["seeds"], record["rows"])
     out["record"] = str(path)
     return out
+
+
+# The reported seeds of Fig. 6.13 (chapter 7's last table): the default design and the earlier one on
+# seeds 0-9, on a second drive and on the drive that collected the data, with the true map for scale.
+# About half a minute a seed of training, too long for every build: recorded by
+# msslam_teach.experiments.slam_runs.record_fig613_runs, the chapter's table computed from the record by
+# fig613_table, and the test suite reruns one seed and checks it gives the recorded row.
+FIG613_SEEDS = tuple(range(10))
+"""The seeds chapter 7 reports Fig. 6.13 on (not looked at until the design was fixed on
+:data:`DEVELOPMENT_SEEDS`)."""
+FIG613_RECORD = Path(__file__).with_name("test_seed_runs.json")
+
+
+def fig613_task() -> RerunComparison:
+    """The :class:`RerunComparison` of chapter 7's Fig. 6.13 table: the library's default design, then
+    the earlier one (eq. 5.3 around the map, σ 0.5, floor 0.05), on a new and on the same drive."""
+    return RerunComparison(designs=(RerunDesign(), RerunDesign("gaussian", 0.05, 0.5)), drives=("new", "same"), true_map=True)
+
+
+def fig613_table(path=FIG613_RECORD) -> dict:
+    """Chapter 7's Fig. 6.13 table from the recorded runs.
+
+    Returns
+    -------
+    dict
+        As :func:`compare_rerun_designs` (``seeds``, ``map``, ``tables``),
+        each table row also with ``ratio``: the geometric mean over seeds of
+        the rerun's MSE over IR only's, with its 95% interval (a t-interval
+        on the log ratios, taken back with exp); ``rows`` (the record's
+        per-seed rows), ``commit`` (the library's when it was recorded) and
+        ``record``.
+    """
+    import json
+
+    from msslam_teach.stats import summarize
+
+    record = json.loads(Path(path).read_text())
+    task = fig613_task()
+    if record["designs"] != [d.key for d in task.designs] or record["drives"] != list(task.drives):
+        raise ValueError(f"{path}: recorded for designs {record['designs']} and drives {record['drives']}, the library's are "
+                         f"{[d.key for d in task.designs]} and {list(task.drives)}; rerun record_fig613_runs")
+    out = _comparison_tables(task, record["seeds"], record["rows"])
+    for drive, table in out["tables"].items():
+        base = np.asarray(table["ir_only_values"])
+        for row in table["rows"]:
+            logs = summarize(np.log(np.asarray([r[f"{drive}/{row['key']}"] for r in record["rows"]]) / base))
+            row["ratio"] = {k: float(np.exp(logs[k])) for k in ("mean", "ci_low", "ci_high")}
+    out.update(rows=record["rows"], commit=record["commit"], record=str(path))
+    return out
