@@ -334,7 +334,7 @@ def _library_commit() -> dict:
 
     def git(*args):
         try:
-            return subprocess.run(["git", *args], cwd=here, capture_output=True, text=True, check=True).stdout.strip()
+            return subprocess.run(["git", *args], cwd=here, capture_output=True, text=True, check=True).stdout.rstrip("\n")
         except (OSError, subprocess.CalledProcessError):
             return ""
 
