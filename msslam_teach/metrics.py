@@ -82,3 +82,42 @@ def converged_step(errors, **kw):
     """The step (1-based, as a person counts them) at which the run converged, or None (see :func:`converged_index`)."""
     i = converged_index(errors, **kw)
     return None if i is None else i + 1
+
+
+def kidnap_recovery(errors, kidnap_step: int, detections, tolerance: float = CONVERGENCE_TOLERANCE, hold: int = CONVERGENCE_HOLD) -> dict:
+    """The one score of a kidnapped run, for every filter: when was it detected, when was the filter back on the robot?
+
+    Convergence is searched from the kidnapping itself (:func:`converged_index`
+    with ``start=kidnap_step``), not from the first alarm, so a filter that
+    finds the robot again without raising an alarm (random injection) is
+    scored the same way as one that is reset by its detector, and the delay
+    does not depend on which detector ran.
+
+    Parameters
+    ----------
+    errors : (T,) array
+        Position error after each step (in); steps count from 0, like the
+        simulator's ``step_index``.
+    kidnap_step : int
+        The simulator's kidnap step (the robot is moved at its start).
+    detections : sequence of int
+        Steps (from 0) at which the detector raised the alarm.
+    tolerance, hold : float, int
+        As for :func:`converged_index`.
+
+    Returns
+    -------
+    dict
+        ``detection_delay`` (steps from the kidnapping to the first alarm at
+        or after it; None if none), ``false_alarms`` (alarms before it) and
+        ``reconverge_delay`` (steps from the kidnapping to the first step
+        that starts ``hold`` steps under ``tolerance``; None if never).
+    """
+    k = int(kidnap_step)
+    if k < 0:
+        raise ValueError(f"kidnap step must be a whole number >= 0, got {kidnap_step!r}")
+    alarms = [int(s) for s in detections]
+    after = [s for s in alarms if s >= k]
+    t = converged_index(errors, start=k, tolerance=tolerance, hold=hold)
+    return {"detection_delay": (after[0] - k) if after else None, "false_alarms": sum(1 for s in alarms if s < k),
+            "reconverge_delay": None if t is None else t - k}

@@ -122,3 +122,27 @@ def test_one_family_one_convention():
         d = LikelihoodRatioDetector(LikelihoodRatioConfig(threshold=threshold, patience=1, quiet=0, sensor_threshold=1.0))
         d.update({"ir": 1.0})
         assert d.update({"ir": 0.5}) is fires and d.evidence == pytest.approx(0.5)
+
+
+def test_one_score_of_recovery_for_both_filters():
+    """recovery_steps (particle filter) and kidnap_outcome (FastSLAM) are metrics.kidnap_recovery: the search starts at the kidnapping."""
+    from msslam_teach.metrics import kidnap_recovery
+    from msslam_teach.slam.robustness import kidnap_outcome
+
+    truth = np.zeros((30, 3))
+    errors = np.array([1.0] * 10 + [40.0, 40.0, 3.0, 2.0, 1.0, 30.0, 30.0] + [1.0] * 13)  # back on the robot at step 12, lost again at 15
+    estimates = truth.copy()
+    estimates[:, 0] = errors
+    # the alarm comes at step 16, after the filter had found the robot at 12: both count from the kidnapping (10)
+    s = kidnap_recovery(errors, 10, [4, 16])
+    assert s == {"detection_delay": 6, "false_alarms": 1, "reconverge_delay": 2}
+    assert recovery_steps(errors, 10, [4, 16]) == s
+    o = kidnap_outcome(estimates, truth, 10, [4, 16])
+    assert o["steps_to_detect"] == 6.0 and o["steps_to_converge"] == 2.0 and o["false_alarms"] == 1 and o["recovered"] is True
+    # never alarmed: the delay back on the robot is still scored, but the run is not "recovered" for FastSLAM
+    o = kidnap_outcome(estimates, truth, 10, [])
+    assert o["detected"] is False and np.isnan(o["steps_to_detect"]) and o["steps_to_converge"] == 2.0 and o["recovered"] is False
+    # a stricter hold skips the short visit: the first run of 5 good steps starts at 17
+    assert kidnap_recovery(errors, 10, [], hold=5)["reconverge_delay"] == 7
+    with pytest.raises(ValueError, match="kidnap step must be a whole number >= 0, got -1"):
+        kidnap_recovery(errors, -1, [])

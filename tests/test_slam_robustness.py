@@ -86,7 +86,7 @@ def test_kidnap_outcome_by_hand():
     assert o["false_alarms"] == 1 and o["detected"] and o["steps_to_detect"] == 1.0
     assert o["steps_to_converge"] == 3.0 and o["recovered"]
     o = kidnap_outcome(est, truth, 4, [])
-    assert not o["detected"] and np.isnan(o["steps_to_converge"]) and not o["recovered"]
+    assert not o["detected"] and o["steps_to_converge"] == 3.0 and not o["recovered"]  # searched from the kidnapping, alarm or not
 
 
 def test_kidnap_config_is_validated():

@@ -7,12 +7,13 @@ picklable ``seed -> metrics`` task for :func:`~msslam_teach.experiments.sweep.sw
 and a function that runs it over seeds and counts:
 
 * :func:`unknown_start_trials`: after how many steps the filter is on the
-  robot (:func:`~msslam_teach.experiments.metrics.converged_index`: within
+  robot (:func:`~msslam_teach.metrics.converged_index`: within
   5 in for 3 steps in a row), and on how many seeds within 20 steps;
 * :func:`kidnap_trials`: whether and when the kidnap detector fires
   (:class:`~msslam_teach.localization.kidnap.KidnapDetector`), false alarms
   before the jump, and how many steps after the jump the filter is back on
-  the robot (:func:`~msslam_teach.localization.kidnap.recovery_steps`).
+  the robot (:func:`~msslam_teach.metrics.kidnap_recovery`, the score
+  FastSLAM's kidnapping shares).
 
 Book chapter *Particle filters*; FastSLAM's kidnapped robot (Fig. C.3) is
 :func:`msslam_teach.experiments.slam_runs.kidnap_trials`.
@@ -26,7 +27,7 @@ import numpy as np
 
 from msslam_teach.experiments.simulate import simulate_run
 from msslam_teach.experiments.sweep import summarize, sweep
-from msslam_teach.metrics import CONVERGENCE_HOLD, CONVERGENCE_TOLERANCE, CONVERGENCE_WITHIN, converged_index, position_errors
+from msslam_teach.metrics import CONVERGENCE_HOLD, CONVERGENCE_TOLERANCE, CONVERGENCE_WITHIN, converged_index, kidnap_recovery, position_errors
 
 PF_KIDNAP = (32, 48)
 """Book chapter 5's kidnapping: before step 32 the robot is carried to where the route has it at step 48."""
@@ -85,12 +86,10 @@ class KidnapTask:
             raise ValueError(f"kidnap must be (step, route_step), two whole numbers >= 1, got {self.kidnap!r}")
 
     def __call__(self, seed: int) -> dict:
-        from msslam_teach.localization.kidnap import recovery_steps
-
         step = int(self.kidnap[0])
         r = simulate_run(self.map, self.sensors, int(seed), "pf", kidnap=tuple(self.kidnap), method_options=dict(self.options))
-        out = recovery_steps(position_errors(r.estimates, r.truth), step, r.extras["algorithm"].kidnap_alarms,
-                             tolerance=CONVERGENCE_TOLERANCE, hold=CONVERGENCE_HOLD)
+        out = kidnap_recovery(position_errors(r.estimates, r.truth), step, r.extras["algorithm"].kidnap_alarms,
+                              tolerance=CONVERGENCE_TOLERANCE, hold=CONVERGENCE_HOLD)
         detect, back = out["detection_delay"], out["reconverge_delay"]
         return {"detected": float(detect is not None), "steps_to_detect": -1.0 if detect is None else float(detect),
                 "false_alarms": float(out["false_alarms"]), "recovered": float(back is not None),

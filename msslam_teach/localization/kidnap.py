@@ -47,7 +47,7 @@ import numpy as np
 
 from msslam_teach import checks
 from msslam_teach.localization.particles import weighted_sum
-from msslam_teach.metrics import converged_index
+from msslam_teach.metrics import kidnap_recovery
 
 
 @dataclass(frozen=True)
@@ -366,13 +366,7 @@ def recovery_steps(errors, kidnap_step: int, detected_steps, tolerance: float = 
         ``reconverge_delay`` (steps from the kidnap to the first step that
         starts ``hold`` steps under ``tolerance``, None if never).
     """
-    errors = np.asarray(errors, dtype=float)
-    alarms = [int(s) for s in detected_steps]
-    after = [s for s in alarms if s >= kidnap_step]
-    delay = (after[0] - kidnap_step) if after else None
-    t = converged_index(errors, start=kidnap_step, tolerance=tolerance, hold=hold)  # the one definition of convergence
-    rec = None if t is None else t - kidnap_step
-    return {"detection_delay": delay, "false_alarms": sum(1 for s in alarms if s < kidnap_step), "reconverge_delay": rec}
+    return kidnap_recovery(errors, kidnap_step, detected_steps, tolerance=tolerance, hold=hold)  # the one score (msslam_teach.metrics)
 
 
 KidnapConfig = LikelihoodRatioConfig

@@ -37,7 +37,7 @@ import numpy as np
 
 from msslam_teach import seeds
 from msslam_teach.localization.kidnap import FeatureMissConfig, FeatureMissDetector
-from msslam_teach.metrics import converged_index, position_errors
+from msslam_teach.metrics import kidnap_recovery, position_errors
 
 
 # -- sensor failure ----------------------------------------------------------------
@@ -236,19 +236,11 @@ def kidnap_outcome(estimates, truth, kidnap_step: int, detections, tolerance: fl
     dict
         ``detected`` (bool: a detection at or after the kidnapping),
         ``false_alarms`` (detections before it), ``steps_to_detect``,
-        ``steps_to_converge`` (from the kidnapping; NaN if never),
+        ``steps_to_converge`` (from the kidnapping, searched from it whether or not
+        it was detected: :func:`~msslam_teach.metrics.kidnap_recovery`; NaN if never),
         ``recovered`` (detected and re-converged).
     """
-    err = position_errors(estimates, truth)
-    dets = [int(d) for d in detections]
-    after = [d for d in dets if d >= kidnap_step]
-    false_alarms = sum(1 for d in dets if d < kidnap_step)
-    out = {"detected": bool(after), "false_alarms": int(false_alarms), "steps_to_detect": float(after[0] - kidnap_step) if after else float("nan")}
-    conv = float("nan")
-    if after:
-        t = converged_index(err, start=after[0], tolerance=tolerance, hold=hold)  # the one definition of convergence
-        if t is not None:
-            conv = float(t - kidnap_step)
-    out["steps_to_converge"] = conv
-    out["recovered"] = bool(after) and bool(np.isfinite(conv))
-    return out
+    s = kidnap_recovery(position_errors(estimates, truth), kidnap_step, detections, tolerance=tolerance, hold=hold)  # the one score
+    detect, back = s["detection_delay"], s["reconverge_delay"]
+    return {"detected": detect is not None, "false_alarms": int(s["false_alarms"]), "steps_to_detect": float("nan") if detect is None else float(detect),
+            "steps_to_converge": float("nan") if back is None else float(back), "recovered": detect is not None and back is not None}
