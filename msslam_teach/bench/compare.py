@@ -51,7 +51,7 @@ def _timed(results: dict) -> dict:
             u = unit(name) or parent_unit
             if isinstance(value, dict):
                 walk(f"{prefix}.{name}", value, u)
-            elif u in ("s", "ms", "/s") and isinstance(value, (int, float)) and not isinstance(value, bool):
+            elif u in ("s", "ms", "/s") and "goals" not in prefix.split(".") and isinstance(value, (int, float)) and not isinstance(value, bool):
                 out[f"{prefix}.{name}"] = float(value)
 
     for area, figures in results.items():

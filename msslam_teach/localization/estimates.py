@@ -18,7 +18,7 @@ import warnings
 import numpy as np
 from scipy.cluster.vq import kmeans2, vq
 
-from msslam_teach import seeds
+from msslam_teach import checks, seeds
 from msslam_teach.localization.particles import ParticleSet, systematic_resample, weighted_sum
 
 
@@ -89,8 +89,7 @@ def kmeans_clusters(particles: ParticleSet, k: int = 3, rng=None, iterations: in
     total_weight : (K,) ndarray
         Sum of normalised weights of each kept cluster.
     """
-    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
-        raise ValueError(f"k must be a whole number of clusters >= 1, got {k!r}")
+    checks.whole("k", k, low=1, unit="clusters")
     rng = seeds.generator(rng)
     xy = particles.xy
     k = min(int(k), particles.n)
@@ -173,8 +172,7 @@ def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: fl
     one by the exact test alone (stray particles a few inches out), which
     at 10⁴ particles are most of the steps.
     """
-    if not np.isfinite(merge_distance) or merge_distance < 0:
-        raise ValueError(f"merge_distance must be a finite number of inches >= 0, got {merge_distance!r}")
+    checks.non_negative("merge_distance", merge_distance, unit="in")
     w = particles.weights() if weights is None else weights
     if merge_distance > 0:
         # particles that together carry a negligible share of the weight (each

@@ -32,6 +32,7 @@ import numpy as np
 from scipy.signal import fftconvolve
 from scipy.special import ndtr
 
+from msslam_teach import checks
 from msslam_teach.io.types import SCAN_SENSORS, Control, Scan
 from msslam_teach.localization.fusion import ESTIMATORS, RULES, check_weights, dynamic_weights, fuse, fuse_log
 from msslam_teach.sensing import GridSpec, models_for, scan_models
@@ -107,16 +108,10 @@ class GridConfig:
         if isinstance(b, bool) or not isinstance(b, (int, np.integer)) or b < 0 or b == 1 or b == 2:
             raise ValueError(f"grid heading_bins must be 0 (heading known) or a whole number >= 3, got {b!r}")
         for name in ("cell", "start_sigma", "step_length", "across_sigma", "truncate"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
-                raise ValueError(f"grid {name} must be a finite number > 0, got {v!r}")
+            checks.positive(f"grid {name}", getattr(self, name))
         for name in ("encoder_sigma", "gyro_sigma"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
-                raise ValueError(f"grid {name} must be a finite number >= 0, got {v!r}")
-        v = self.uniform_mix
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or not 0 <= v < 1:
-            raise ValueError(f"grid uniform_mix must be in [0, 1), got {v!r}")
+            checks.non_negative(f"grid {name}", getattr(self, name))
+        checks.fraction("grid uniform_mix", self.uniform_mix, low_open=False)
         if not isinstance(self.weights, dict):
             raise ValueError(f"grid weights must be a dict {{sensor: weight}}, got {self.weights!r}")
         object.__setattr__(self, "weights", check_weights(self.weights))

@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from msslam_teach import checks
 from msslam_teach.io.types import Control
 from msslam_teach.localization.particles import ParticleSet
 from msslam_teach.world.geometry import wrap_angle
@@ -44,12 +45,8 @@ class MotionNoise:
 
     def __post_init__(self):
         for name in ("encoder_sigma", "gyro_sigma"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
-                raise ValueError(f"motion noise {name} must be a finite number >= 0, got {v!r}")
-        v = self.step_length
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
-            raise ValueError(f"motion noise step_length must be a finite number > 0 in, got {v!r}")
+            checks.non_negative(f"motion noise {name}", getattr(self, name))
+        checks.positive("motion noise step_length", self.step_length, unit="in")
 
     def distance_sigma(self, distance: float) -> float:
         """Standard deviation of a drive of ``distance`` inches."""
@@ -82,9 +79,7 @@ def predict_known_heading(particles: ParticleSet, control: Control, heading: flo
     rng : numpy.random.Generator
     """
     _, drive = _check_control(control)
-    heading = float(heading)
-    if not np.isfinite(heading):
-        raise ValueError(f"known heading must be a finite angle in radians, got {heading!r}")
+    heading = checks.number("known heading (rad)", float(heading))
     d = drive + noise.distance_sigma(drive) * rng.standard_normal(particles.n)
     particles.theta[:] = wrap_angle(heading)
     particles.x += d * np.cos(heading)

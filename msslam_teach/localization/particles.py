@@ -18,12 +18,12 @@ Book chapter *Particle filters*.
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass
 
 import numpy as np
 from scipy.special import logsumexp
 
+from msslam_teach import checks
 from msslam_teach.world.geometry import wrap_angle
 
 # ---------------------------------------------------------------------------
@@ -78,7 +78,7 @@ class ParticleSet:
 
     # -- constructors ------------------------------------------------------
     @classmethod
-    def from_poses(cls, poses, log_w=None) -> "ParticleSet":
+    def from_poses(cls, poses, log_w=None) -> ParticleSet:
         """A set from a ``(P, 3)`` array of ``[x, y, theta]`` rows."""
         poses = np.asarray(poses, dtype=float)
         if poses.ndim != 2 or poses.shape[1] != 3:
@@ -86,7 +86,7 @@ class ParticleSet:
         return cls(poses[:, 0], poses[:, 1], poses[:, 2], log_w)
 
     @classmethod
-    def around(cls, pose, n: int, rng: np.random.Generator, sigma_xy: float = 0.0, sigma_theta: float = 0.0) -> "ParticleSet":
+    def around(cls, pose, n: int, rng: np.random.Generator, sigma_xy: float = 0.0, sigma_theta: float = 0.0) -> ParticleSet:
         """``n`` particles at ``pose`` with Gaussian spread (a known start).
 
         Parameters
@@ -100,9 +100,8 @@ class ParticleSet:
             Standard deviation of the spread, inches and radians (>= 0).
         """
         n = check_count(n)
-        for name, v in (("sigma_xy", sigma_xy), ("sigma_theta", sigma_theta)):
-            if not np.isfinite(v) or v < 0:
-                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+        checks.non_negative("sigma_xy", sigma_xy)
+        checks.non_negative("sigma_theta", sigma_theta)
         pose = np.asarray(pose, dtype=float)
         if pose.shape != (3,):
             raise ValueError(f"pose must be [x, y, theta], got shape {pose.shape}")
@@ -144,16 +143,16 @@ class ParticleSet:
         return effective_sample_size(self.weights())
 
     @classmethod
-    def _trusted(cls, x, y, theta, log_w) -> "ParticleSet":
+    def _trusted(cls, x, y, theta, log_w) -> ParticleSet:
         """Wrap arrays already known to be valid (no checks: the hot path)."""
         out = cls.__new__(cls)
         out.x, out.y, out.theta, out.log_w = x, y, theta, log_w
         return out
 
-    def copy(self) -> "ParticleSet":
+    def copy(self) -> ParticleSet:
         return ParticleSet._trusted(self.x.copy(), self.y.copy(), self.theta.copy(), self.log_w.copy())
 
-    def take(self, indices) -> "ParticleSet":
+    def take(self, indices) -> ParticleSet:
         """The particles at ``indices`` (fancy indexing, so every copy is its own
         array element) with equal weights: the outcome of resampling."""
         idx = np.asarray(indices, dtype=np.intp)
@@ -181,9 +180,7 @@ class ParticleSet:
 
 def check_count(n) -> int:
     """``n`` as an int >= 1, or a ValueError naming it."""
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or int(n) < 1:
-        raise ValueError(f"number of particles must be a whole number >= 1, got {n!r}")
-    return int(n)
+    return checks.whole("number of particles", n, low=1)
 
 
 # ---------------------------------------------------------------------------
@@ -281,9 +278,7 @@ def _cdf(w: np.ndarray) -> np.ndarray:
 def _count(n, size) -> int:
     if n is None:
         return size
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or int(n) < 1:
-        raise ValueError(f"resample count n must be a whole number >= 1, got {n!r}")
-    return int(n)
+    return checks.whole("resample count n", n, low=1)
 
 
 def _lookup(cdf: np.ndarray, u: np.ndarray) -> np.ndarray:
@@ -421,14 +416,10 @@ class ResamplingPolicy:
     memory: float = 1.0
 
     def __post_init__(self):
-        if self.mode not in ("every", "interval", "ess"):
-            raise ValueError(f"resampling mode must be every, interval or ess, got {self.mode!r}")
-        if isinstance(self.interval, bool) or not isinstance(self.interval, (int, np.integer)) or self.interval < 1:
-            raise ValueError(f"resampling interval must be a whole number of steps >= 1, got {self.interval!r}")
-        if not (isinstance(self.ess_fraction, (int, float)) and 0 < self.ess_fraction <= 1):
-            raise ValueError(f"ess_fraction must be in (0, 1], got {self.ess_fraction!r}")
-        if not (isinstance(self.memory, (int, float)) and 0 < self.memory <= 1):
-            raise ValueError(f"weight-filter memory must be in (0, 1], got {self.memory!r}")
+        checks.one_of("resampling mode", self.mode, ("every", "interval", "ess"))
+        checks.whole("resampling interval", self.interval, low=1, unit="steps")
+        checks.fraction("ess_fraction", self.ess_fraction, high_open=False)
+        checks.fraction("weight-filter memory", self.memory, high_open=False)
 
     def should_resample(self, step: int, particles: ParticleSet) -> bool:
         """Whether to resample after step number ``step`` (counted from 1)."""

@@ -32,7 +32,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from msslam_teach import seeds
+from msslam_teach import checks, seeds
 from msslam_teach.localization.estimates import ESTIMATORS, circular_mean, extract_estimate
 from msslam_teach.localization.fusion import RULES, check_weights, fuse, fuse_log
 from msslam_teach.localization.kidnap import KidnapConfig, KidnapDetector, cloud_likelihood
@@ -133,22 +133,15 @@ class PFConfig:
         object.__setattr__(self, "sensor_weights", check_weights(self.sensor_weights))
         if not isinstance(self.motion, MotionNoise):
             raise ValueError(f"motion must be a MotionNoise, got {type(self.motion).__name__}")
-        if self.heading not in ("gyro", "known"):
-            raise ValueError(f"heading must be 'gyro' (Alg. 9) or 'known' (Alg. 8), got {self.heading!r}")
+        checks.one_of("heading (gyro: Alg. 9, known: Alg. 8)", self.heading, ("gyro", "known"))
         if self.estimate not in ESTIMATORS:
             raise ValueError(f"estimate {self.estimate!r} is not known; expected one of {', '.join(ESTIMATORS)}")
         for name in ("start_sigma_xy", "start_sigma_theta", "free_margin"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
-                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+            checks.non_negative(name, getattr(self, name))
         for name in ("injection_spread", "generation_cell"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
-                raise ValueError(f"{name} must be a finite number > 0, got {v!r}")
-        if not (isinstance(self.injection, (int, float)) and 0 <= self.injection < 1):
-            raise ValueError(f"injection must be a fraction in [0, 1), got {self.injection!r}")
-        if self.injection_source not in ("map", "uniform"):
-            raise ValueError(f"injection_source must be 'map' or 'uniform', got {self.injection_source!r}")
+            checks.positive(name, getattr(self, name))
+        checks.fraction("injection", self.injection, low_open=False)
+        checks.one_of("injection_source", self.injection_source, ("map", "uniform"))
         if self.kidnap is not None and not isinstance(self.kidnap, KidnapConfig):
             raise ValueError(f"kidnap must be a KidnapConfig or None, got {type(self.kidnap).__name__}")
 

@@ -4,20 +4,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from msslam_teach import checks
+
 
 def positive(name: str, value, allow_zero: bool = False) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) or not np.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    if (value < 0) if allow_zero else (value <= 0):
-        raise ValueError(f"{name} must be {'>= 0' if allow_zero else '> 0'}, got {value!r}")
-    return float(value)
+    """A finite number > 0 (>= 0 with ``allow_zero``): :func:`msslam_teach.checks.positive`."""
+    return checks.non_negative(name, value) if allow_zero else checks.positive(name, value)
 
 
 def fraction(name: str, value) -> float:
-    v = positive(name, value, allow_zero=True)
-    if v >= 1:
-        raise ValueError(f"{name} must be in [0, 1), got {value!r}")
-    return v
+    """A number in [0, 1)."""
+    return checks.fraction(name, value, low_open=False)
 
 
 def bearing(value, what: str) -> float:

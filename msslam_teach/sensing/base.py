@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from msslam_teach import seeds
+from msslam_teach import checks, seeds
 from msslam_teach.io.types import Reading
 
 
@@ -53,16 +53,10 @@ class GridSpec:
 
     def __post_init__(self):
         for name in ("nx", "ny"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 1:
-                raise ValueError(f"grid {name} must be a whole number of cells >= 1, got {v!r}")
-        v = self.n_theta
-        if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or v < 0:
-            raise ValueError(f"grid n_theta must be a whole number >= 0 (0 = no heading bins), got {v!r}")
+            checks.whole(f"grid {name}", getattr(self, name), low=1, unit="cells")
+        checks.whole("grid n_theta (0 = no heading bins)", self.n_theta, low=0)
         for name in ("cell", "x0", "y0"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float, np.floating)) or not np.isfinite(v):
-                raise ValueError(f"grid {name} must be a finite number, got {v!r}")
+            checks.number(f"grid {name}", getattr(self, name))
         if self.cell <= 0:
             raise ValueError(f"grid cell must be > 0 in, got {self.cell!r}")
         object.__setattr__(self, "nx", int(self.nx))
@@ -73,8 +67,7 @@ class GridSpec:
     @classmethod
     def for_world(cls, world, cell: float = 1.0, n_theta: int = 0) -> GridSpec:
         """Cells of ``cell`` inches covering the room of ``world`` (100 x 100 at 1 in)."""
-        if isinstance(cell, bool) or not isinstance(cell, (int, float)) or not np.isfinite(cell) or cell <= 0:
-            raise ValueError(f"grid cell must be a finite number > 0 in, got {cell!r}")
+        checks.positive("grid cell", cell, unit="in")
         nx = int(np.ceil(world.width / cell - 1e-9))
         ny = int(np.ceil(world.height / cell - 1e-9))
         return cls(nx=nx, ny=ny, cell=float(cell), n_theta=n_theta)
@@ -333,9 +326,7 @@ class SensorModel(ABC):  # noqa: B024 - ABC for the subclasses' abstract methods
 
 
 def check_count(n) -> int:
-    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
-        raise ValueError(f"number of candidates must be a whole number >= 0, got {n!r}")
-    return int(n)
+    return checks.whole("number of candidates", n, low=0)
 
 
 def as_generator(rng) -> np.random.Generator:

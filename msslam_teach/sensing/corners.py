@@ -29,6 +29,7 @@ import math
 
 import numpy as np
 
+from msslam_teach import checks
 from msslam_teach.io.types import RangeScan
 
 METHODS = ("window", "split_merge")
@@ -351,15 +352,11 @@ def extract_corners(scan: RangeScan, method: str = "window", threshold: float = 
     check_scan(scan)
     if method not in METHODS:
         raise ValueError(f"corner method {method!r} is not known; expected one of {', '.join(METHODS)}")
-    if not (0 < threshold < np.pi):
-        raise ValueError(f"corner threshold must be an angle in (0, pi) rad, got {threshold!r}")
-    if isinstance(window, bool) or not isinstance(window, (int, np.integer)) or window < 1:
-        raise ValueError(f"corner window must be a whole number of samples >= 1, got {window!r}")
+    checks.number("corner threshold", threshold, 0.0, np.pi, low_open=True, high_open=True, unit="rad")
+    checks.whole("corner window", window, low=1, unit="samples")
     for name, v in (("min_arm", min_arm), ("split_distance", split_distance), ("min_length", min_length)):
-        if not (v >= 0 and v < np.inf):  # finite and >= 0 (NaN fails)
-            raise ValueError(f"corner {name} must be a finite number >= 0 in, got {v!r}")
-    if isinstance(min_points, bool) or not isinstance(min_points, (int, np.integer)) or min_points < 2:
-        raise ValueError(f"corner min_points must be a whole number >= 2, got {min_points!r}")
+        checks.non_negative(f"corner {name}", v, unit="in")
+    checks.whole("corner min_points", min_points, low=2)
     if method == "window":
         points, run = scan_points(scan)
         return _window_corners(points, run, int(window), threshold, min_arm, int(smooth))

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from msslam_teach import checks
 from msslam_teach.sensing._config import fraction, positive
 from msslam_teach.sensing.base import GridSpec, SensorModel, check_grid, check_poses, finite_number
 
@@ -47,8 +48,7 @@ class JoistConfig:
     def __post_init__(self):
         positive("joist.sigma", self.sigma)
         fraction("joist.floor", self.floor)
-        if isinstance(self.cache_size, bool) or not isinstance(self.cache_size, int) or self.cache_size < 1:
-            raise ValueError(f"joist.cache_size must be a whole number >= 1, got {self.cache_size!r}")
+        checks.whole("joist.cache_size", self.cache_size, low=1)
 
 
 class JoistModel(SensorModel):

@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from msslam_teach import checks
 from msslam_teach.sensing._config import bearing, fraction, positive
 from msslam_teach.sensing.base import SensorModel, as_generator, check_count, check_grid, check_poses, finite_number
 
@@ -54,9 +55,7 @@ class LightConfig:
     floor: float = 0.02
 
     def __post_init__(self):
-        positive("light.sigma", self.sigma)
-        if self.sigma >= np.pi / 2:
-            raise ValueError(f"light.sigma must be < pi/2 rad, got {self.sigma!r}")
+        checks.number("light.sigma", self.sigma, 0.0, np.pi / 2, low_open=True, high_open=True, unit="rad")
         positive("light.width0", self.width0)
         positive("light.max_range", self.max_range)
         fraction("light.floor", self.floor)

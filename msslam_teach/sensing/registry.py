@@ -64,6 +64,7 @@ import sys
 from dataclasses import dataclass
 from dataclasses import replace as _replace
 
+from msslam_teach import checks
 from msslam_teach.errors import UserError
 
 ENTRY_POINT_GROUP = "msslam_teach.sensors"
@@ -129,8 +130,7 @@ def register_sensor(name: str, *, model=None, simulate=None, slam=None, check=No
         raise ValueError(f"sensor name must be lower-case letters, digits and _, starting with a letter, got {name!r}")
     if name in ("none", "all"):
         raise ValueError(f"sensor name {name!r} is taken by --sensors (none / all)")
-    if kind not in KINDS:
-        raise ValueError(f"sensor kind must be one of {', '.join(KINDS)}, got {kind!r}")
+    checks.one_of("sensor kind", kind, KINDS)
     given = {"model": model, "simulate": simulate, "slam": slam, "check": check}
     given = {k: v for k, v in given.items() if v is not None}
     if not given:

@@ -6,6 +6,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from msslam_teach import checks
 from msslam_teach.io.types import SENSORS
 
 
@@ -23,11 +24,7 @@ def _known() -> tuple:
 
 
 def _check(name, value, low=0.0, low_open=False):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not np.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
-    if (value <= low) if low_open else (value < low):
-        bound = f"> {low:g}" if low_open else f">= {low:g}"
-        raise ValueError(f"{name} must be {bound}, got {value!r}")
+    return checks.number(name, value, low=None if low == -np.inf else low, low_open=low_open)
 
 
 @dataclass(frozen=True)
@@ -84,10 +81,9 @@ class NoiseConfig:
     def __post_init__(self):
         for name in ("encoder_sigma", "gyro_sigma", "ir_sigma", "joist_sigma", "light_sigma", "compass_sigma", "drive_slip_sigma", "turn_slip_sigma"):
             _check(f"noise.{name}", getattr(self, name))
-        for name in ("ir_beam_spacing", "ir_fov", "ir_max_range", "light_max_range"):
+        for name in ("ir_beam_spacing", "ir_max_range", "light_max_range"):
             _check(f"noise.{name}", getattr(self, name), low_open=True)
-        if self.ir_fov > 2 * np.pi + 1e-9:
-            raise ValueError(f"noise.ir_fov must be at most 2*pi rad, got {self.ir_fov!r}")
+        checks.number("noise.ir_fov", self.ir_fov, low=0.0, high=2 * np.pi + 1e-9, low_open=True, unit="rad")
         if self.compass_interference is not None:
             ci = tuple(self.compass_interference)
             if len(ci) != 5:

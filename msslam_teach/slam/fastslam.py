@@ -35,7 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from msslam_teach import seeds
+from msslam_teach import checks, seeds
 from msslam_teach.io.types import Control, Scan
 from msslam_teach.localization.estimates import ESTIMATORS, extract_estimate
 from msslam_teach.localization.fusion import NORMALIZE, RULES, check_weights, fuse_log
@@ -121,17 +121,12 @@ class FastSLAMConfig:
     estimate_before_resampling: bool = False
 
     def __post_init__(self):
-        p = self.particles
-        if isinstance(p, bool) or not isinstance(p, (int, np.integer)) or p < 1:
-            raise ValueError(f"particles must be a whole number >= 1, got {p!r}")
-        if self.fusion not in RULES:
-            raise ValueError(f"fusion must be one of {', '.join(RULES)}, got {self.fusion!r}")
-        if self.normalize not in NORMALIZE:
-            raise ValueError(f"normalize must be one of {', '.join(NORMALIZE)}, got {self.normalize!r}")
+        checks.whole("particles", self.particles, low=1)
+        checks.one_of("fusion", self.fusion, RULES)
+        checks.one_of("normalize", self.normalize, NORMALIZE)
         object.__setattr__(self, "sensor_weights", check_weights(self.sensor_weights))
         get_resampler(self.resampler)
-        if self.estimate not in ESTIMATORS:
-            raise ValueError(f"estimate must be one of {', '.join(ESTIMATORS)}, got {self.estimate!r}")
+        checks.one_of("estimate", self.estimate, ESTIMATORS)
         if not isinstance(self.resampling, ResamplingPolicy):
             raise ValueError(f"resampling must be a ResamplingPolicy, got {type(self.resampling).__name__}")
         if not isinstance(self.motion, MotionNoise):
@@ -139,9 +134,7 @@ class FastSLAMConfig:
         if not isinstance(self.landmarks, LandmarkConfig):
             raise ValueError(f"landmarks must be a LandmarkConfig, got {type(self.landmarks).__name__}")
         for name in ("start_sigma_xy", "start_sigma_theta"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
-                raise ValueError(f"{name} must be a finite number >= 0, got {v!r}")
+            checks.non_negative(name, getattr(self, name))
 
 
 class FastSLAM:

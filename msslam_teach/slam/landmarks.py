@@ -41,6 +41,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from msslam_teach import checks
 from msslam_teach.localization.range_bearing import predict_observation
 from msslam_teach.world.geometry import wrap_angle
 
@@ -195,15 +196,10 @@ class LandmarkConfig:
 
     def __post_init__(self):
         for name in ("range_sigma", "bearing_sigma", "match_distance", "new_distance", "gate", "new_gate", "max_range", "fov"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v <= 0:
-                raise ValueError(f"landmarks.{name} must be a finite number > 0, got {v!r}")
+            checks.positive(f"landmarks.{name}", getattr(self, name))
         for name in ("edge_margin", "range_margin", "occlusion_tolerance"):
-            v = getattr(self, name)
-            if isinstance(v, bool) or not isinstance(v, (int, float)) or not np.isfinite(v) or v < 0:
-                raise ValueError(f"landmarks.{name} must be a finite number >= 0, got {v!r}")
-        if self.association not in ASSOCIATIONS:
-            raise ValueError(f"landmarks.association must be one of {', '.join(ASSOCIATIONS)}, got {self.association!r}")
+            checks.non_negative(f"landmarks.{name}", getattr(self, name))
+        checks.one_of("landmarks.association", self.association, ASSOCIATIONS)
         if self.new_distance < self.match_distance:
             raise ValueError(f"landmarks.new_distance ({self.new_distance!r}) must be >= match_distance ({self.match_distance!r})")
         if self.new_gate < self.gate:

@@ -13,6 +13,8 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from msslam_teach import checks
+
 
 @dataclass(frozen=True)
 class JoistLayout:
@@ -36,14 +38,10 @@ class JoistLayout:
     angle: float = 0.0
 
     def __post_init__(self):
-        for name in ("spacing", "width", "offset", "angle"):
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or isinstance(value, bool) or not np.isfinite(value):
-                raise ValueError(f"joists.{name} must be a finite number, got {value!r}")
-        if self.spacing <= 0:
-            raise ValueError(f"joists.spacing must be > 0 in, got {self.spacing!r}")
-        if self.width <= 0:
-            raise ValueError(f"joists.width must be > 0 in, got {self.width!r}")
+        for name in ("spacing", "width"):
+            checks.positive(f"joists.{name}", getattr(self, name), unit="in")
+        checks.number("joists.offset (in)", self.offset)
+        checks.number("joists.angle (rad)", self.angle)
 
     @property
     def period(self) -> float:

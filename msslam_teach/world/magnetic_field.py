@@ -32,6 +32,8 @@ from functools import lru_cache
 
 import numpy as np
 
+from msslam_teach import checks
+
 SIGMA = 1.0
 """The magnetometer's noise, µT (a low-cost MEMS part after calibration; the
 simulator and the models read ``noise.magnetic_sigma`` where a noise
@@ -112,8 +114,7 @@ def _field(name: str, width: float, height: float, sources: int) -> MagneticFiel
 
 def field_for(world, sources: int = SOURCES) -> MagneticField:
     """The room's anomaly field, the same every time for the same map name and size."""
-    if isinstance(sources, bool) or not isinstance(sources, (int, np.integer)) or sources < 1:
-        raise ValueError(f"sources must be a whole number >= 1, got {sources!r}")
+    checks.whole("sources", sources, low=1)
     return _field(str(world.name), float(world.width), float(world.height), int(sources))
 
 
