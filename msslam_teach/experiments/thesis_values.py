@@ -134,7 +134,7 @@ def _tables() -> dict:
 
 TABLES = _tables()
 """``TABLES[table][row][metric]`` → :class:`ThesisValue`; ``table`` is ``6.1``, ``C.1`` or ``C.2``, ``row`` and
-``metric`` as in :func:`msslam_teach.slam.experiments.table`'s result."""
+``metric`` as in :func:`msslam_teach.experiments.slam_runs.table`'s result."""
 
 
 def table_value(table: str, row: str, metric: str) -> ThesisValue:
