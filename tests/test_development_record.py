@@ -7,8 +7,7 @@ import math
 
 import pytest
 
-from msslam_teach.slam.training import (DEVELOPMENT_DESIGNS, DEVELOPMENT_RECORD, DEVELOPMENT_SEEDS, _comparison_tables,
-                                        development_table, development_task)
+from msslam_teach.slam.training import DEVELOPMENT_DESIGNS, DEVELOPMENT_RECORD, DEVELOPMENT_SEEDS, _comparison_tables, development_table, development_task
 
 
 @pytest.fixture(scope="module")

@@ -41,8 +41,17 @@ from msslam_teach.slam.experiments import (
     score_run,
 )
 from msslam_teach.slam.fastslam import DEFAULT_ESTIMATE
-from msslam_teach.slam.training import DEVELOPMENT_DESIGNS, DEVELOPMENT_RECORD, DEVELOPMENT_SEEDS, RerunComparison, _comparison_tables, development_task
-from msslam_teach.slam.training import FIG613_RECORD, FIG613_SEEDS, fig613_task
+from msslam_teach.slam.training import (
+    DEVELOPMENT_DESIGNS,
+    DEVELOPMENT_RECORD,
+    DEVELOPMENT_SEEDS,
+    FIG613_RECORD,
+    FIG613_SEEDS,
+    RerunComparison,
+    _comparison_tables,
+    development_task,
+    fig613_task,
+)
 
 
 @dataclass
