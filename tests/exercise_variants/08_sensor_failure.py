@@ -34,13 +34,13 @@ ALTERNATIVES = {
     before, after = np.split(sq, [int(fail_step)])
     return float(np.mean(before)), float(np.mean(after))
 ''',
-    "q3": '''def steps_to_converge(errors, kidnap_step, detection, tolerance=5.0, hold=3):
+    "q3": '''def steps_to_converge(errors, kidnap_step, tolerance=5.0, hold=3):
     good = (np.asarray(errors, dtype=float) < tolerance).astype(int)
     if good.size < hold:
         return float("nan")
     runs = np.convolve(good, np.ones(int(hold), dtype=int), mode="valid")   # runs[t] = good steps in t..t+hold-1
     starts = np.flatnonzero(runs == hold)
-    starts = starts[starts >= int(detection)]
+    starts = starts[starts >= int(kidnap_step)]
     return float(starts[0] - kidnap_step) if starts.size else float("nan")
 ''',
 }
