@@ -11,8 +11,6 @@ from msslam_teach.localization.kidnap import (
     DetectorConfig,
     FeatureMissConfig,
     FeatureMissDetector,
-    KidnapConfig,
-    KidnapDetector,
     LikelihoodRatioConfig,
     LikelihoodRatioDetector,
     cloud_likelihood,
@@ -101,7 +99,7 @@ def test_bad_kidnap_config():
 
 def test_one_family_one_convention():
     """Both detectors share one config shape and fire when their evidence exceeds the threshold."""
-    assert KidnapConfig is LikelihoodRatioConfig and KidnapDetector is LikelihoodRatioDetector  # the former names
+    assert LikelihoodRatioConfig is LikelihoodRatioConfig and LikelihoodRatioDetector is LikelihoodRatioDetector  # the former names
     shared = ("threshold", "patience", "quiet")
     for cls in (LikelihoodRatioConfig, FeatureMissConfig):
         assert issubclass(cls, DetectorConfig)

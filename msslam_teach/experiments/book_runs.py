@@ -74,7 +74,7 @@ def run_slam(
     kidnap : (step, route_step), optional
         Carry the robot off before ``step`` (App. C.3.3); a
         :class:`~msslam_teach.slam.robustness.KidnapMonitor` then runs.
-    kidnap_config : KidnapConfig, optional
+    kidnap_config : LikelihoodRatioConfig, optional
     map : str or WorldMap
     recorder : Recorder, optional
         The store of the run's steps (e.g. ``Recorder(mode="movie")``; a fresh one per run).

@@ -10,7 +10,7 @@ and a function that runs it over seeds and counts:
   robot (:func:`~msslam_teach.metrics.converged_index`: within
   5 in for 3 steps in a row), and on how many seeds within 20 steps;
 * :func:`kidnap_trials`: whether and when the kidnap detector fires
-  (:class:`~msslam_teach.localization.kidnap.KidnapDetector`), false alarms
+  (:class:`~msslam_teach.localization.kidnap.LikelihoodRatioDetector`), false alarms
   before the jump, and how many steps after the jump the filter is back on
   the robot (:func:`~msslam_teach.metrics.kidnap_recovery`, the score
   FastSLAM's kidnapping shares).

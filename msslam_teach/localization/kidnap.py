@@ -33,9 +33,6 @@ The family:
   features and expected observed features"); it runs inside the FastSLAM
   hook :class:`msslam_teach.slam.robustness.KidnapMonitor`, which also
   recovers.
-
-``KidnapConfig`` and ``KidnapDetector`` are the likelihood-ratio members'
-former names, kept for code written before the family was merged.
 """
 
 from __future__ import annotations
@@ -369,12 +366,7 @@ def recovery_steps(errors, kidnap_step: int, detected_steps, tolerance: float = 
     return kidnap_recovery(errors, kidnap_step, detected_steps, tolerance=tolerance, hold=hold)  # the one score (msslam_teach.metrics)
 
 
-KidnapConfig = LikelihoodRatioConfig
-"""Former name of :class:`LikelihoodRatioConfig` (the particle filter's ``kidnap`` option)."""
-KidnapDetector = LikelihoodRatioDetector
-"""Former name of :class:`LikelihoodRatioDetector`."""
-
 __all__ = [
     "DetectorConfig", "LikelihoodRatioConfig", "LikelihoodRatioDetector", "FeatureMissConfig", "FeatureMissDetector",
-    "KidnapConfig", "KidnapDetector", "cloud_likelihood", "recovery_steps",
+    "cloud_likelihood", "recovery_steps",
 ]

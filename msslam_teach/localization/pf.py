@@ -35,7 +35,7 @@ import numpy as np
 from msslam_teach import checks, seeds
 from msslam_teach.localization.estimates import ESTIMATORS, circular_mean, extract_estimate
 from msslam_teach.localization.fusion import RULES, check_weights, fuse, fuse_log
-from msslam_teach.localization.kidnap import KidnapConfig, KidnapDetector, cloud_likelihood
+from msslam_teach.localization.kidnap import LikelihoodRatioConfig, LikelihoodRatioDetector, cloud_likelihood
 from msslam_teach.localization.motion import MotionNoise, predict_known_heading, predict_with_heading
 from msslam_teach.localization.particles import ParticleSet, ResamplingPolicy, check_count, filter_weights, get_resampler, weighted_sum
 from msslam_teach.world.geometry import wrap_angle
@@ -99,7 +99,7 @@ class PFConfig:
         the mass where only one sensor agrees (the light line, every joist).
     free_margin : float
         Free space = inside the room and at least this far from a wall (in).
-    kidnap : KidnapConfig or None
+    kidnap : LikelihoodRatioConfig or None
         Kidnap detection and recovery (App. C.2); None switches it off.
     """
 
@@ -120,7 +120,7 @@ class PFConfig:
     generation_cell: float = 2.0
     generation_fusion: str = "product"
     free_margin: float = 1.0
-    kidnap: KidnapConfig | None = field(default_factory=KidnapConfig)
+    kidnap: LikelihoodRatioConfig | None = field(default_factory=LikelihoodRatioConfig)
 
     def __post_init__(self):
         check_count(self.particles)
@@ -142,8 +142,8 @@ class PFConfig:
             checks.positive(name, getattr(self, name))
         checks.fraction("injection", self.injection, low_open=False)
         checks.one_of("injection_source", self.injection_source, ("map", "uniform"))
-        if self.kidnap is not None and not isinstance(self.kidnap, KidnapConfig):
-            raise ValueError(f"kidnap must be a KidnapConfig or None, got {type(self.kidnap).__name__}")
+        if self.kidnap is not None and not isinstance(self.kidnap, LikelihoodRatioConfig):
+            raise ValueError(f"kidnap must be a LikelihoodRatioConfig or None, got {type(self.kidnap).__name__}")
 
 
 def _spawn(rng: np.random.Generator) -> np.random.Generator:
@@ -204,7 +204,7 @@ class ParticleFilter:
             if not callable(getattr(m, "weight", None)):
                 raise ValueError(f"sensor model for {name!r} has no weight(reading, poses) method")
         self._resample = get_resampler(self.config.resampler)
-        self.detector = KidnapDetector(self.config.kidnap) if self.config.kidnap is not None else None
+        self.detector = LikelihoodRatioDetector(self.config.kidnap) if self.config.kidnap is not None else None
         self._free = self._free_cells(self.config.generation_cell)
         self.start = np.asarray(start, dtype=float)
         if self.start.shape != (3,) or not np.all(np.isfinite(self.start)):
@@ -469,7 +469,7 @@ def make_pf(world, start, sensors=("ir", "joist", "light"), rng=None, recorder=N
         ``resampling`` (``every``, ``interval``, ``ess``), ``interval``,
         ``ess_fraction``, ``memory``, ``fusion``, ``sensor_weights``,
         ``encoder_sigma``, ``gyro_sigma``, ``heading``, ``estimate``,
-        ``unknown_start``, ``injection``, ``injection_source``, ``kidnap`` (a KidnapConfig, True,
+        ``unknown_start``, ``injection``, ``injection_source``, ``kidnap`` (a LikelihoodRatioConfig, True,
         False/None to switch detection off, or a step number from the CLI,
         which leaves detection on), ``noise`` (the NoiseConfig the sensor
         models assume), ``model_options`` (per-sensor model overrides);
@@ -503,7 +503,7 @@ def make_pf(world, start, sensors=("ir", "joist", "light"), rng=None, recorder=N
         kw["motion"] = MotionNoise(**motion)
     if "kidnap" in opts:
         k = opts.pop("kidnap")
-        if isinstance(k, KidnapConfig):
+        if isinstance(k, LikelihoodRatioConfig):
             kw["kidnap"] = k
         elif k is False:
             kw["kidnap"] = None
