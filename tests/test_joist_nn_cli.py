@@ -79,6 +79,8 @@ def test_bad_inputs_are_one_line_errors(capsys):
         (["--seed", "-3"], "--seed -3"),
         (["--figure", "4.99"], "unknown joist experiment"),
         (["--encoding", "bin1d", "--data", "random", "--angle", "estimate", "--max-epochs", "1"], "--angle estimate: estimating the joist angle by line tracking needs path data"),
+        # the rotated room's lawn-mower path never runs along a joist: no angle to estimate from it
+        (["--figure", "4.23-rotated", "--encoding", "bin1d", "--max-epochs", "1"], "--angle estimate: the path never follows a joist for 10 in"),
     ):
         rc, out, err = _run(capsys, *argv)
         assert rc == 2, argv

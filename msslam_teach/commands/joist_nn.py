@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from contextlib import contextmanager
+
 from msslam_teach.commands._common import _as_type, add_json, add_progress, add_seed, add_seeds, count_value, emit, json_keys, map_value
 
 NAME = "joist-nn"
@@ -91,11 +93,22 @@ def _baseline_lines(base: dict) -> dict:
     return {"constant no-joist map: grid": f"{base['grid']:.4f}", "constant no-joist map: balanced": f"{base['balanced']:.4f}"}
 
 
+@contextmanager
+def _angle_from_path(exp, no_run_error, user_error):
+    """A path that never follows a joist cannot give the bin1d angle: the user's choice of options."""
+    try:
+        yield
+    except no_run_error as err:
+        raise user_error(f"the path never follows a joist for {err.min_length:g} in (the longest run of joist hits is {err.longest:.3g} in), "
+                         "so the bin1d joist angle cannot be estimated from it; use --angle given (the map's angle)", "--angle", exp.angle) from None
+
+
 def run(args) -> int:
     from msslam_teach.commands._common import show_progress
     from msslam_teach.errors import UserError, user_input
     from msslam_teach.experiments.runner import ExperimentTask, run_experiment
     from msslam_teach.experiments.sweep import sweep
+    from msslam_teach.learning.encodings import NoJoistRunError
     from msslam_teach.learning.experiments import ACCURACIES, DECISION_METRIC, JoistExperiment, get_experiment
 
     overrides = {field: getattr(args, opt) for opt, field in _FIELDS.items() if getattr(args, opt) is not None}
@@ -121,7 +134,8 @@ def run(args) -> int:
     config.pop("note")
     if args.seeds is not None:
         # the library's one sweep over the one runner (serial: the network trains on every core already)
-        result = sweep(ExperimentTask(exp), range(seed, seed + args.seeds), executor="serial", progress=progress, label=f"Fig. {exp.figure}")
+        with _angle_from_path(exp, NoJoistRunError, UserError):
+            result = sweep(ExperimentTask(exp), range(seed, seed + args.seeds), executor="serial", progress=progress, label=f"Fig. {exp.figure}")
         span = lambda s: {"mean": s["mean"], "min": s["min"], "max": s["max"]}  # noqa: E731
         stats = {k: span(result.summary[f"accuracy_{k}"]) for k in ACCURACIES if f"accuracy_{k}" in result.summary}
         stats.update({k: span(result.summary[k]) for k in ("epochs", "train_seconds")})
@@ -134,7 +148,8 @@ def run(args) -> int:
             out = {"config": config, "decides": _DECIDES, **{_label(k): f"{v['mean']:.4f} [{v['min']:.4f}, {v['max']:.4f}] (mean [min, max])" for k, v in stats.items()}, **_baseline_lines(baseline)}
         emit(out, args.json, title=f"joist network, {exp.encoding} encoding, {args.seeds} seeds ({seed} to {seed + args.seeds - 1})")
         return 0
-    run_ = run_experiment(exp, seed=seed, progress=progress)
+    with _angle_from_path(exp, NoJoistRunError, UserError):
+        run_ = run_experiment(exp, seed=seed, progress=progress)
     summary = run_.summary()
     out = {"config": config, "decision_metric": summary["decision_metric"], "accuracy": summary["accuracy"], "baseline": summary["baseline"], "epochs": summary["epochs"], "best_epoch": summary["best_epoch"], "stopped_early": summary["stopped_early"], "train_seconds": summary["train_seconds"], "final_errors": summary["final_errors"], "angle": summary["angle"]}
     if summary["angle_info"]:

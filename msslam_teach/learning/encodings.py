@@ -259,6 +259,15 @@ def joist_runs(readings, threshold: float = 0.5) -> list[np.ndarray]:
     return [np.arange(a, b) for a, b in zip(starts, stops)]
 
 
+class NoJoistRunError(ValueError):
+    """The path never follows a joist far enough to estimate the joists' angle from it."""
+
+    def __init__(self, min_length: float, longest: float):
+        self.min_length, self.longest = float(min_length), float(longest)
+        super().__init__(f"no run of consecutive joist hits is at least min_length={min_length:g} in long (longest {longest:.3g} in): "
+                         "the path never follows a joist; give the joist angle instead")
+
+
 def estimate_joist_angle(xy, readings, threshold: float = 0.5, min_length: float = 10.0, max_gap: int = 2) -> tuple[float, dict]:
     """Estimate the joist angle by line tracking (thesis §4.3.4).
 
@@ -316,9 +325,7 @@ def estimate_joist_angle(xy, readings, threshold: float = 0.5, min_length: float
         if length > best_len:
             best, best_len = pts, length
     if best is None or best_len < min_length:
-        raise ValueError(
-            f"no run of consecutive joist hits is at least min_length={min_length:g} in long (longest {max(best_len, 0):.3g} in): the path never follows a joist; give the joist angle instead"
-        )
+        raise NoJoistRunError(min_length, max(best_len, 0.0))
     centred = best - best.mean(axis=0)
     _, s, vt = np.linalg.svd(centred, full_matrices=False)
     dx, dy = vt[0]
