@@ -10,9 +10,9 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 import pytest
 
+from msslam_teach import metrics
 from msslam_teach.cli import main
 from msslam_teach.errors import UserError
-from msslam_teach.experiments import metrics
 from msslam_teach.experiments.sweep import MAX_SEEDS, check_seed_count, seed_list, sweep
 
 

@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from msslam_teach.experiments.metrics import position_errors
 from msslam_teach.experiments.simulate import simulate_run
 from msslam_teach.io.types import Control, Reading, Scan
 from msslam_teach.localization.fusion import fuse
@@ -16,6 +15,7 @@ from msslam_teach.localization.grid import (
     predict_grid,
     turn_kernel,
 )
+from msslam_teach.metrics import position_errors
 from msslam_teach.sensing import GridSpec, IRConfig, IRCornerModel, JoistModel, LightModel
 from msslam_teach.sim.config import NoiseConfig
 from msslam_teach.sim.sensors import ir_scan

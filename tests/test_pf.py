@@ -5,13 +5,13 @@ from dataclasses import dataclass, field
 import numpy as np
 import pytest
 
-from msslam_teach.experiments.metrics import position_errors
 from msslam_teach.experiments.simulate import SimulationTask, simulate_run
 from msslam_teach.experiments.sweep import paired_difference, sweep
 from msslam_teach.io.types import SENSORS, Control, Reading, Scan
 from msslam_teach.localization.kidnap import recovery_steps
-from msslam_teach.localization.pf import PFConfig, ParticleFilter, make_pf
 from msslam_teach.localization.particles import ParticleSet, ResamplingPolicy
+from msslam_teach.localization.pf import ParticleFilter, PFConfig, make_pf
+from msslam_teach.metrics import position_errors
 from msslam_teach.sensing import models_for
 from msslam_teach.world.builtin import builtin_map
 

@@ -19,7 +19,7 @@ import pytest
 
 from msslam_teach.experiments import book_runs as br
 from msslam_teach.experiments import run_experiment
-from msslam_teach.experiments.metrics import position_errors, trajectory_metrics
+from msslam_teach.metrics import position_errors, trajectory_metrics
 from msslam_teach.slam import book_runs as sbr
 from msslam_teach.slam.experiments import KIDNAP, TABLES, THESIS
 from msslam_teach.viz import slam_panels as spanels

@@ -404,11 +404,11 @@ def kidnap_report(result, kidnap, detections, has_detector: bool = True) -> dict
 
     With a detector this is :func:`msslam_teach.slam.robustness.kidnap_outcome`:
     recovered means detected and then back on the robot by the library's
-    rule (:func:`~msslam_teach.experiments.metrics.converged_index`, searched
+    rule (:func:`~msslam_teach.metrics.converged_index`, searched
     from the first detection). A method with no detector is searched from
     the kidnapping itself and reports ``detected`` as null.
     """
-    from msslam_teach.experiments.metrics import CONVERGENCE_HOLD, CONVERGENCE_TOLERANCE, converged_index, position_errors
+    from msslam_teach.metrics import CONVERGENCE_HOLD, CONVERGENCE_TOLERANCE, converged_index, position_errors
     from msslam_teach.slam.robustness import kidnap_outcome
 
     step = int(kidnap[0])

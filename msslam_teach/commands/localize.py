@@ -7,7 +7,7 @@ through ``method_options``; only the options actually given are passed, and
 a method that does not take one says so in one line.
 
 Convergence is the library's one rule
-(:func:`msslam_teach.experiments.metrics.converged_index`): the position
+(:func:`msslam_teach.metrics.converged_index`): the position
 error under 5 in for 3 steps in a row, the rule of chapter 5. From an
 unknown start the particle filter must find its heading too, which it does
 from the compass: ``--unknown-start`` (and ``--kidnap``) with ``pf`` adds

@@ -458,8 +458,8 @@ def thesis_rules_rows(seeds=20, rows=None, executor=None) -> dict:
 
     Returns ``{row: {"summary": {metric: summary}, "values": {metric: [...]}}}`` for ``mse`` and ``max_error``.
     """
-    from msslam_teach.experiments.sweep import sweep
     from msslam_teach.experiments.runner import ExperimentTask
+    from msslam_teach.experiments.sweep import sweep
     from msslam_teach.slam.experiments import get_table
 
     by_name = {e.name: e for e in get_table("6.1")}
@@ -488,8 +488,8 @@ class DriftTask:
     steps: int = 32
 
     def __call__(self, seed: int) -> dict:
-        from msslam_teach.experiments.metrics import position_errors
         from msslam_teach.experiments.simulate import simulate_run
+        from msslam_teach.metrics import position_errors
 
         r = simulate_run("default", (), int(seed), "deadreckoning")
         err = position_errors(r.estimates, r.truth)[: int(self.steps)]
@@ -770,10 +770,10 @@ def compute(seeds: int = 20, joist_seeds: int = 1, learned_seeds: int = 1, execu
     from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
     from msslam_teach.experiments.recovery import kidnap_trials, unknown_start_trials
-    from msslam_teach.experiments.sweep import sweep
     from msslam_teach.experiments.slam_runs import compare_rerun_designs, table
-    from msslam_teach.slam.experiments import FAIL_STEP
     from msslam_teach.experiments.slam_runs import kidnap_trials as slam_kidnap_trials
+    from msslam_teach.experiments.sweep import sweep
+    from msslam_teach.slam.experiments import FAIL_STEP
     from msslam_teach.slam.training import RerunDesign
 
     for name, value in (("seeds", seeds), ("joist_seeds", joist_seeds), ("learned_seeds", learned_seeds), ("workers", workers)):

@@ -30,15 +30,15 @@ from __future__ import annotations
 
 import numpy as np
 
-from msslam_teach.experiments.metrics import converged_index, heading_errors, position_errors
-from msslam_teach.experiments.simulate import simulate_run
-from msslam_teach.io.types import SCAN_SENSORS, SENSORS, Control
 from msslam_teach import seeds
 from msslam_teach.experiments.light_turn import track_turn
+from msslam_teach.experiments.simulate import simulate_run
+from msslam_teach.io.types import SCAN_SENSORS, SENSORS, Control
 from msslam_teach.localization.light_turn import cross_covariance, turn_from_scans
 from msslam_teach.localization.motion import MotionNoise, prediction_spread
 from msslam_teach.localization.particles import RESAMPLERS
 from msslam_teach.localization.pf import make_pf
+from msslam_teach.metrics import converged_index, heading_errors, position_errors
 from msslam_teach.sim.config import NoiseConfig, SimConfig
 from msslam_teach.sim.light_scan import LightScanConfig, default_sources, light_scan
 from msslam_teach.sim.robot import Simulator
@@ -835,7 +835,7 @@ class UnknownStartTrial:
     """``seed -> dict``: one unknown start; when it converged and what the filter did.
 
     Converged means the error stays under 5 in for 3 steps (the library's
-    one definition, :func:`~msslam_teach.experiments.metrics.converged_index`);
+    one definition, :func:`~msslam_teach.metrics.converged_index`);
     ``steps`` is that step, -1 if never. ``sensors`` as for
     :func:`~msslam_teach.experiments.simulate.simulate_run` (``"all"``: every
     sensor); ``options`` go to the filter. Picklable, for
