@@ -255,13 +255,13 @@ def test_plot_landmark_counts(ir_run):
 
 # -- fusion ----------------------------------------------------------------------------------
 def test_plot_fusion_shares_are_the_library_fusion():
-    from msslam_teach.localization.fusion import fuse as fuse_weights
+    from msslam_teach.localization.fusion import fuse
 
     w = sp.example_weights()
     assert np.isnan(w["ir"][:2]).all() and np.isnan(w["light"][-1])
     for rule in ("sum", "product", "mean", "median"):
         ax, share = sp.plot_fusion(w, rule, {"light": 2.0})
-        ref = fuse_weights(w, rule, {"light": 2.0}, "max")
+        ref = fuse(w, rule, {"light": 2.0}, "max")
         assert np.allclose(share, ref / np.nansum(ref))
         assert share.sum() == pytest.approx(1.0)
         plt.close(ax.figure)

@@ -120,7 +120,7 @@ def test_with_one_sensor_the_fusion_rule_gives_the_same_run():
 
 
 def test_fusion_frame_every_control_changes_the_figure():
-    from msslam_teach.localization.fusion import fuse as fuse_weights
+    from msslam_teach.localization.fusion import fuse
 
     ref = _check_frame(spanels.fusion_frame("weighted", "max", 1.0))  # the sensor table acts in the weighted sum and the product
     for kw in (
@@ -137,7 +137,7 @@ def test_fusion_frame_every_control_changes_the_figure():
         assert (other.width, other.height) == (ref.width, ref.height)
     # the alt text quotes the library's fused shares
     w = sp.example_weights()
-    fused = fuse_weights(w, "product", {"ir": 1.0, "joist": 1.0, "light": 0.0}, "max")
+    fused = fuse(w, "product", {"ir": 1.0, "joist": 1.0, "light": 0.0}, "max")
     share = fused / np.nansum(fused)
     best = int(np.nanargmax(share))
     alt = spanels.fusion_frame("product", "max", 0.0).alt

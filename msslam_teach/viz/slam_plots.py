@@ -421,7 +421,7 @@ def plot_landmark_counts(run: BookRun, ax=None):
 
 # -- fusion with NaN (§6.1.2) -----------------------------------------------------------
 def plot_fusion(weights: dict, rule: str = "sum", sensor_weights: dict | None = None, normalize: str = "max", ax=None):
-    """Each sensor's weight per particle and the fused weight (``fuse_weights``), NaN shown as a gap.
+    """Each sensor's weight per particle and the fused weight (:func:`~msslam_teach.localization.fusion.fuse`), NaN shown as a gap.
 
     Parameters
     ----------
@@ -436,10 +436,10 @@ def plot_fusion(weights: dict, rule: str = "sum", sensor_weights: dict | None = 
         The axes and the fused weights, scaled to sum to 1 over the
         particles that have any opinion.
     """
-    from msslam_teach.localization.fusion import fuse as fuse_weights
+    from msslam_teach.localization.fusion import fuse
 
     ax = _axes(ax, (7, 3))
-    fused = fuse_weights(weights, rule, sensor_weights, normalize)
+    fused = fuse(weights, rule, sensor_weights, normalize)
     names = list(weights)
     P = len(fused)
     x = np.arange(P)
@@ -1158,9 +1158,9 @@ class _FusionArtists:
         self.normalize = None
 
     def set(self, rule: str, sensor_weights: dict | None, normalize: str):
-        from msslam_teach.localization.fusion import fuse as fuse_weights
+        from msslam_teach.localization.fusion import fuse
 
-        fused = fuse_weights(self.weights, rule, sensor_weights, normalize)
+        fused = fuse(self.weights, rule, sensor_weights, normalize)
         top_bar = 0.0
         for name, w in self.weights.items():
             top = np.nanmax(w) if np.any(np.isfinite(w)) and np.nanmax(w) > 0 else 1.0
