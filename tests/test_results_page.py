@@ -163,7 +163,7 @@ def test_numbers_and_intervals_are_rounded_to_the_thesis_precision():
 
 
 def _fake_table(name, means, spread=1.0, n=5):
-    """A result shaped like slam.experiments.table's: per row, values around ``means[row][metric]``."""
+    """A result shaped like experiments.slam_runs.table's: per row, values around ``means[row][metric]``."""
     rng = np.random.default_rng(0)
     rows = {}
     for key, metrics in means.items():

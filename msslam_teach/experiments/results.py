@@ -2,10 +2,10 @@
 
 :func:`compute` runs every thesis table and figure the book reproduces, over
 seeds, on one process pool: Tables 6.1, C.1 and C.2
-(:func:`msslam_teach.slam.experiments.table`), the joist network's maps of
+(:func:`msslam_teach.experiments.slam_runs.table`), the joist network's maps of
 Ch. 4 (:mod:`msslam_teach.learning.experiments`), the unknown start and the
 kidnapped robot (:mod:`msslam_teach.experiments.recovery`,
-:func:`msslam_teach.slam.experiments.kidnap_trials`) and Fig. 6.13
+:func:`msslam_teach.experiments.slam_runs.kidnap_trials`) and Fig. 6.13
 (:func:`msslam_teach.experiments.slam_runs.compare_rerun_designs`), and the NEES of
 the particle filter's and FastSLAM's clouds (:func:`nees_rows`,
 :mod:`msslam_teach.experiments.consistency`). FastSLAM's landmark weight
@@ -135,7 +135,7 @@ def error_table(result: dict, thesis_table: str = "6.1"):
     Parameters
     ----------
     result : dict
-        :func:`msslam_teach.slam.experiments.table`'s result holding every
+        :func:`msslam_teach.experiments.slam_runs.table`'s result holding every
         row of ``thesis_table`` (Table 6.1's result serves C.1, whose
         configurations are three of its six).
     thesis_table : str
@@ -158,7 +158,7 @@ def error_table(result: dict, thesis_table: str = "6.1"):
 def rules_table(result: dict, rules: dict):
     """Table 6.1 under both rule sets beside the thesis: ``(header, rows)``.
 
-    ``result`` is :func:`~msslam_teach.slam.experiments.table`'s (the
+    ``result`` is :func:`~msslam_teach.experiments.slam_runs.table`'s (the
     library's product rule and weighted mean), ``rules`` is
     :func:`thesis_rules_rows`' (the thesis' sum and k-means) on the same
     seeds; rows missing from ``rules`` are left out.
@@ -222,7 +222,7 @@ def claim_verdict(diff: dict) -> str:
 def claims_table(results: dict, rules: dict | None = None):
     """The thesis' conclusions from its tables, tested over our seeds: ``(header, rows)``.
 
-    ``results`` maps ``"6.1"`` and ``"C.2"`` to :func:`~msslam_teach.slam.experiments.table` results;
+    ``results`` maps ``"6.1"`` and ``"C.2"`` to :func:`~msslam_teach.experiments.slam_runs.table` results;
     with ``rules`` (:func:`thesis_rules_rows`) the Table 6.1 conclusions are also tested under the
     thesis' fusion rule and estimate.
     """
@@ -382,7 +382,7 @@ def recovery_table(unknown: dict, pf_kidnap: dict, slam_kidnap: dict):
     """The unknown start and the two kidnapped-robot trials beside the thesis' words: ``(header, rows)``.
 
     ``unknown`` and ``pf_kidnap`` from :mod:`msslam_teach.experiments.recovery`,
-    ``slam_kidnap`` from :func:`msslam_teach.slam.experiments.kidnap_trials`.
+    ``slam_kidnap`` from :func:`msslam_teach.experiments.slam_runs.kidnap_trials`.
     Steps are means with a 95% interval over the seeds where it happened.
     """
     header = ["trial", "the thesis says", "seeds", "found or detected", "steps to detect", "back on the robot", "steps to be back",
@@ -570,8 +570,8 @@ KIDNAP_METRICS = ("recovered", "steps_to_converge", "mse")
 def weight_side(results: dict) -> dict:
     """The per-seed numbers the weight comparison keeps, from one library's results.
 
-    ``results`` has ``"6.1"`` and ``"C.2"`` (:func:`~msslam_teach.slam.experiments.table`)
-    and ``"slam_kidnap"`` (:func:`~msslam_teach.slam.experiments.kidnap_trials`),
+    ``results`` has ``"6.1"`` and ``"C.2"`` (:func:`~msslam_teach.experiments.slam_runs.table`)
+    and ``"slam_kidnap"`` (:func:`~msslam_teach.experiments.slam_runs.kidnap_trials`),
     all over the same seeds.
     """
     out = {"seeds": list(results["6.1"]["config"]["seeds"])}
@@ -757,7 +757,7 @@ def compute(seeds: int = 20, joist_seeds: int = 1, learned_seeds: int = 1, execu
     Returns
     -------
     dict
-        ``"6.1"``, ``"C.2"`` (:func:`~msslam_teach.slam.experiments.table`),
+        ``"6.1"``, ``"C.2"`` (:func:`~msslam_teach.experiments.slam_runs.table`),
         ``thesis_rules`` (:func:`thesis_rules_rows` of :data:`THESIS_RULES_ROWS`), ``drift``
         (:class:`DriftTask` over the steps after the C.2 failure),
         ``slam_kidnap``, ``unknown_start``, ``pf_kidnap``, ``nees``

@@ -219,7 +219,7 @@ def plot_configurations(runs: dict, thesis: dict | None = None):
 
 # -- result tables ------------------------------------------------------------------------
 def table_frame(result: dict, metrics=("mse", "max_error")):
-    """A pandas DataFrame of a :func:`~msslam_teach.slam.experiments.table` result.
+    """A pandas DataFrame of a :func:`~msslam_teach.experiments.slam_runs.table` result.
 
     One row per configuration: for each metric the mean, its 95%
     confidence interval, the median over the seeds, and the thesis'
@@ -267,7 +267,7 @@ def plot_table(result: dict, metric: str = "mse", ax=None, log: bool = False):
     Parameters
     ----------
     result : dict
-        From :func:`~msslam_teach.slam.experiments.table`.
+        From :func:`~msslam_teach.experiments.slam_runs.table`.
     metric : str
         A metric every row summarizes (``mse``, ``max_error``,
         ``mse_after`` ...).
