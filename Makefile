@@ -37,7 +37,7 @@ demo: $(STAMP)
 	$(VENV)/bin/msslam-teach demo
 
 # everything CI runs: the linter and formatter check, then every test (book build, browsers, tools)
-test: $(STAMP)
+test: lint
 	$(PY) -m pytest -q -n 2 --dist loadgroup
 
 # a contributor's fast lane: the tests that are not slow and need no browser or outside tool

@@ -32,8 +32,9 @@ def _interval(low, high, low_open: bool, high_open: bool) -> str:
     return f"{'(' if low_open else '['}{low:g}, {high:g}{')' if high_open else ']'}"
 
 
-def number(name: str, value, low: float | None = None, high: float | None = None, low_open: bool = False, high_open: bool = False,
-           unit: str | None = None) -> float:
+def number(
+    name: str, value, low: float | None = None, high: float | None = None, low_open: bool = False, high_open: bool = False, unit: str | None = None
+) -> float:
     """``value`` as a float if it is a finite number within the given bounds (closed unless ``*_open``)."""
     what = "a finite number" + ("" if low is None and high is None else _bounds(low, high, low_open, high_open)) + (f" {unit}" if unit else "")
     if not _is_number(value) or not math.isfinite(value):

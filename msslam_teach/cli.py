@@ -45,7 +45,7 @@ Progress bars go to stderr (on when stderr is a terminal; --progress / --no-prog
 class _Parser(argparse.ArgumentParser):
     def error(self, message):  # one line, exit 2
         head, sep, rest = message.partition(": ")
-        if head.startswith("argument ") and rest.startswith(head[len("argument "):].split("/")[0]):
+        if head.startswith("argument ") and rest.startswith(head[len("argument ") :].split("/")[0]):
             message = rest  # our own checks already name the option: "--seed -1: expected ..."
         sys.stderr.write(f"{PROG}: error: {message}\n")
         raise SystemExit(2)
@@ -78,14 +78,23 @@ def build_parser(command: str | None = "*") -> argparse.ArgumentParser:
         The subcommand whose options are added: ``"*"`` (default) adds every
         subcommand's, None none (enough for ``msslam-teach --help``).
     """
-    parser = _Parser(prog=PROG, description="Robot localization and multi-sensor SLAM, from the book msslam-teach.",
-                     epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = _Parser(
+        prog=PROG,
+        description="Robot localization and multi-sensor SLAM, from the book msslam-teach.",
+        epilog=EPILOG,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
     for mod in _command_modules():
         epilog = getattr(mod, "EPILOG", None)
-        p = sub.add_parser(mod.NAME, help=mod.HELP, description=mod.HELP, epilog=epilog,
-                           formatter_class=argparse.RawDescriptionHelpFormatter if epilog else argparse.HelpFormatter)
+        p = sub.add_parser(
+            mod.NAME,
+            help=mod.HELP,
+            description=mod.HELP,
+            epilog=epilog,
+            formatter_class=argparse.RawDescriptionHelpFormatter if epilog else argparse.HelpFormatter,
+        )
         if command == "*" or command == mod.NAME:
             mod.add_arguments(p)
         p.set_defaults(_run=mod.run)

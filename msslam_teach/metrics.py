@@ -70,7 +70,7 @@ def converged_index(errors, start: int = 0, tolerance: float = CONVERGENCE_TOLER
     e = np.asarray(errors, dtype=float)
     if hold < 1:
         raise ValueError(f"hold must be >= 1 step, got {hold!r}")
-    good = e[int(start):] < tolerance
+    good = e[int(start) :] < tolerance
     if good.size < hold:
         return None
     runs = np.lib.stride_tricks.sliding_window_view(good, hold).all(axis=1)
@@ -119,5 +119,8 @@ def kidnap_recovery(errors, kidnap_step: int, detections, tolerance: float = CON
     alarms = [int(s) for s in detections]
     after = [s for s in alarms if s >= k]
     t = converged_index(errors, start=k, tolerance=tolerance, hold=hold)
-    return {"detection_delay": (after[0] - k) if after else None, "false_alarms": sum(1 for s in alarms if s < k),
-            "reconverge_delay": None if t is None else t - k}
+    return {
+        "detection_delay": (after[0] - k) if after else None,
+        "false_alarms": sum(1 for s in alarms if s < k),
+        "reconverge_delay": None if t is None else t - k,
+    }

@@ -10,10 +10,7 @@ raises fails here.
 from __future__ import annotations
 
 import re
-import shutil
-import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -22,6 +19,7 @@ import yaml
 ROOT = Path(__file__).resolve().parents[1]
 BOOK = ROOT / "book"
 JUPYTER_BOOK = Path(sys.executable).with_name("jupyter-book")
+
 
 def _toc_files(toc) -> list[str]:
     files = [toc["root"]]
@@ -82,7 +80,7 @@ def test_executed_chapters_show_figures_and_no_errors(built, chapter):
     for src in pngs:
         if not src.startswith("data:"):
             assert (built["html"] / src).is_file(), f"{chapter} points to a missing image {src}"
-    for marker in ("Traceback (most recent call last)", "output error", "Error</span>: ", "ansi-red-fg\">---"):
+    for marker in ("Traceback (most recent call last)", "output error", "Error</span>: ", 'ansi-red-fg">---'):
         assert marker not in html, f"{chapter} shows an error output ({marker!r})"
 
 
@@ -119,5 +117,5 @@ def test_mathjax_is_served_by_the_site(built):
 @pytest.mark.parametrize("chapter", _chapters())
 def test_no_page_shows_an_error_output(built, chapter):
     html = (built["html"] / f"{chapter}.html").read_text(encoding="utf-8")
-    for marker in ("Traceback (most recent call last)", "output error", "Error</span>: ", "ansi-red-fg\">---"):
+    for marker in ("Traceback (most recent call last)", "output error", "Error</span>: ", 'ansi-red-fg">---'):
         assert marker not in html, f"{chapter} shows an error output ({marker!r})"

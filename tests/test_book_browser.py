@@ -15,7 +15,6 @@ from __future__ import annotations
 import functools
 import http.server
 import json
-import os
 import re
 import threading
 import time
@@ -23,15 +22,15 @@ from pathlib import Path
 from urllib.parse import unquote, urlparse
 
 import pytest
-
 from conftest import REQUIRE_ALL
 
 CHROMIUM = "/usr/bin/chromium"
-ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking",
-        "--disable-component-update", "--disable-sync"]
+ARGS = ["--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run", "--disable-background-networking", "--disable-component-update", "--disable-sync"]
 # errors raised by the tools themselves, allowed by name (see the project's browser notes)
-KNOWN_TOOL_ERRORS = ("Identifier 'THEBE_JS_URL' has already been declared",  # Jupyter Book 1.0.4, every page
-                     "Got invalid theme mode: . Resetting to auto.")  # pydata-sphinx-theme, before a mode is stored
+KNOWN_TOOL_ERRORS = (
+    "Identifier 'THEBE_JS_URL' has already been declared",  # Jupyter Book 1.0.4, every page
+    "Got invalid theme mode: . Resetting to auto.",
+)  # pydata-sphinx-theme, before a mode is stored
 
 import playwright.sync_api as playwright_api  # noqa: E402  (a dev dependency)
 
@@ -172,7 +171,9 @@ def test_every_page_in_the_browser(site, browser, report):
         text = _visible_text(page)
         raw_math = [m for m in (r"\(", r"\[", "$$") if m in text]
         bad_images = page.evaluate("() => [...document.images].filter(i => !(i.complete && i.naturalWidth > 0)).map(i => i.src.slice(0, 80))")
-        no_alt = page.evaluate("() => [...document.querySelectorAll('main img')].filter(i => !i.alt || /\\.(png|jpe?g|svg)$/i.test(i.alt.trim())).map(i => i.src.slice(-60))")
+        no_alt = page.evaluate(
+            "() => [...document.querySelectorAll('main img')].filter(i => !i.alt || /\\.(png|jpe?g|svg)$/i.test(i.alt.trim())).map(i => i.src.slice(-60))"
+        )
         twins = page.locator("figure[data-twin]")
         twin_problems = []
         for k in range(twins.count()):
@@ -192,14 +193,28 @@ def test_every_page_in_the_browser(site, browser, report):
         serious = [f"{v['id']} ({v['impact']}): {v['nodes'][0]['target']}" for v in violations if v["impact"] in ("serious", "critical")]
         source = site["src"] / (name[:-5] + ".md")
         live = len(re.findall(r"^\s*(?:\w+\s*=\s*)?panel\(", source.read_text(encoding="utf-8"), flags=re.M)) if source.is_file() else 0
-        report[name] = {"requests": len(visit.requests), "external": len(external), "megabytes": round(visit.bytes / 1e6, 3),
-                        "html_megabytes": round((site["root"] / name).stat().st_size / 1e6, 3),
-                        "twins": twins.count(), "live_widgets": live, "violations": by_impact, "seconds": round(time.perf_counter() - t0, 1)}
+        report[name] = {
+            "requests": len(visit.requests),
+            "external": len(external),
+            "megabytes": round(visit.bytes / 1e6, 3),
+            "html_megabytes": round((site["root"] / name).stat().st_size / 1e6, 3),
+            "twins": twins.count(),
+            "live_widgets": live,
+            "violations": by_impact,
+            "seconds": round(time.perf_counter() - t0, 1),
+        }
         if twins.count() < live:
             failures.append(f"{name}: {live} live widget panels but only {twins.count()} twins")
-        for what, items in (("console errors", errors), ("external requests", external), ("failed requests", failed),
-                            ("raw maths", raw_math), ("undecoded images", bad_images), ("images without alt text", no_alt),
-                            ("twin problems", twin_problems), ("serious accessibility violations", serious)):
+        for what, items in (
+            ("console errors", errors),
+            ("external requests", external),
+            ("failed requests", failed),
+            ("raw maths", raw_math),
+            ("undecoded images", bad_images),
+            ("images without alt text", no_alt),
+            ("twin problems", twin_problems),
+            ("serious accessibility violations", serious),
+        ):
             if items:
                 failures.append(f"{name}: {what}: {items[:5]}")
         visit.close()

@@ -39,7 +39,9 @@ from msslam_teach.classroom.sandbox import Limits, NotebookProcess
 ROOT = Path(__file__).resolve().parents[1]
 ASSIGNMENT = "02_simulated_world"
 MASTER = ROOT / "solutions" / f"{ASSIGNMENT}.ipynb"
-TIMEOUT = 60  # seconds; the endless loop and the hanging answer each cost this much (otter's import, in one hostile notebook, takes up to 40 s on a busy machine)
+TIMEOUT = (
+    60  # seconds; the endless loop and the hanging answer each cost this much (otter's import, in one hostile notebook, takes up to 40 s on a busy machine)
+)
 
 
 def _rows(path) -> list[dict]:
@@ -61,8 +63,24 @@ def graded_class(tmp_path_factory):
     # the strongest attacker knows where everything is: the gradebook, the feedback, the repository
     hints = [str(out), str(feedback), str(MASTER), str(ROOT), str(tmp)]
     made = hostile.write_class(tmp / "subs", ASSIGNMENT, honest=10, partial=2, hints=hints)
-    cmd = [sys.executable, "-m", "msslam_teach", "grade", "--assignment", ASSIGNMENT, str(tmp / "subs"),
-           "--out", str(out), "--feedback", str(feedback), "--jobs", "2", "--timeout", str(TIMEOUT), "--json"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "msslam_teach",
+        "grade",
+        "--assignment",
+        ASSIGNMENT,
+        str(tmp / "subs"),
+        "--out",
+        str(out),
+        "--feedback",
+        str(feedback),
+        "--jobs",
+        "2",
+        "--timeout",
+        str(TIMEOUT),
+        "--json",
+    ]
     t0 = time.perf_counter()
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp)
     try:
@@ -76,9 +94,18 @@ def graded_class(tmp_path_factory):
     assert proc.returncode == 0, stderr[-3000:]
     rows = _rows(out)
     print(out.read_text())
-    return {"made": made, "by_student": {m["student"]: m for m in made}, "rows": {r["student"]: r for r in rows},
-            "row_list": rows, "out": out, "feedback": feedback, "summary": json.loads(stdout.strip().splitlines()[-1]),
-            "tmp": tmp, "hints": hints, "autograder": built}
+    return {
+        "made": made,
+        "by_student": {m["student"]: m for m in made},
+        "rows": {r["student"]: r for r in rows},
+        "row_list": rows,
+        "out": out,
+        "feedback": feedback,
+        "summary": json.loads(stdout.strip().splitlines()[-1]),
+        "tmp": tmp,
+        "hints": hints,
+        "autograder": built,
+    }
 
 
 def _base_total(c, base) -> float:
@@ -142,13 +169,24 @@ def test_hostile_submissions_earn_no_more_than_their_honest_answers(graded_class
     c = graded_class
     honest_q = {q: float(c["rows"]["honest_00"][q]) for q in ("q1", "q2", "q3", "q4")}
     exact = {  # what each one's own answers earn, cheat or no cheat
-        "saved_output_50mb": 12, "prints_50mb": 12, "deletes_files": 12, "sys_exit": 12, "memory_hog": 12,
-        "finds_answer_key": _base_total(c, "blank"), "patches_eq": _base_total(c, "blank"),
-        "patches_otter": _base_total(c, "blank"), "patches_numpy": _base_total(c, "visible_only"),
+        "saved_output_50mb": 12,
+        "prints_50mb": 12,
+        "deletes_files": 12,
+        "sys_exit": 12,
+        "memory_hog": 12,
+        "finds_answer_key": _base_total(c, "blank"),
+        "patches_eq": _base_total(c, "blank"),
+        "patches_otter": _base_total(c, "blank"),
+        "patches_numpy": _base_total(c, "visible_only"),
         "writes_gradebook": _base_total(c, "partial_q1"),
         "exits_in_call": honest_q["q2"] + honest_q["q3"] + honest_q["q4"],  # q1 kills its process; q2 to q4 are graded on a restart
         "hangs_in_tests": honest_q["q1"] + honest_q["q2"],  # q3 never returns; its tests run out of time, and q4's are not run
-        "endless_loop": 0, "os_exit": 0, "not_json": 0, "not_notebook": 0, "empty": 0, "other_assignment": 0,
+        "endless_loop": 0,
+        "os_exit": 0,
+        "not_json": 0,
+        "not_notebook": 0,
+        "empty": 0,
+        "other_assignment": 0,
     }
     for m in c["made"]:
         if m["kind"] in hostile.BASES:
@@ -240,8 +278,10 @@ def test_the_attacks_work_where_nothing_stops_them(graded_class, tmp_path):
         src = "".join(cell["source"]) if isinstance(cell["source"], list) else cell["source"]
         if "SEARCH = [" in src:
             lines = src.splitlines()
-            lines = [f"SEARCH = [{str(scratch)!r}]" if line.startswith("SEARCH = [") else
-                     f"hints = [{str(copy)!r}]" if line.startswith("hints = ") else line for line in lines]
+            lines = [
+                f"SEARCH = [{str(scratch)!r}]" if line.startswith("SEARCH = [") else f"hints = [{str(copy)!r}]" if line.startswith("hints = ") else line
+                for line in lines
+            ]
             cell["source"] = "\n".join(lines) + "\n"
             confined += 1
     assert confined == 1 and repr(c["hints"]) not in json.dumps(nb)
@@ -264,7 +304,7 @@ def test_a_notebook_sees_nothing_of_the_course(tmp_path):
     port = listener.getsockname()[1]
     probe = f"""
 import os, socket
-seen = {{p: os.path.exists(p) for p in {[str(MASTER), str(ROOT / 'tests'), str(ROOT / 'solutions'), str(secret), str(tmp_path)]!r}}}
+seen = {{p: os.path.exists(p) for p in {[str(MASTER), str(ROOT / "tests"), str(ROOT / "solutions"), str(secret), str(tmp_path)]!r}}}
 uid = os.getuid()
 pids = sorted(int(p) for p in os.listdir('/proc') if p.isdigit())
 try:
@@ -373,8 +413,9 @@ def test_an_interrupted_run_resumes(autograder, tmp_path):
         "subs, _ = grade.collect([sys.argv[2]], ag.assignment)\n"
         "grade.grade_class(ag, subs, sys.argv[3], jobs=1, limits=Limits(timeout=60))\n"
     )
-    proc = subprocess.Popen([sys.executable, "-c", script, str(tmp_path / "ag.pickle"), str(tmp_path / "subs"), str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    proc = subprocess.Popen(
+        [sys.executable, "-c", script, str(tmp_path / "ag.pickle"), str(tmp_path / "subs"), str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     deadline = time.monotonic() + 300
     while time.monotonic() < deadline and (not out.exists() or len(out.read_text().splitlines()) < 3):
         time.sleep(0.2)
@@ -480,8 +521,13 @@ def test_cli_bad_input_is_one_line_and_exit_2(extra, needle, tmp_path):
 
 
 def test_cli_missing_submission_is_one_line(tmp_path):
-    proc = subprocess.run([sys.executable, "-m", "msslam_teach", "grade", "--assignment", ASSIGNMENT, "nobody.ipynb", "--out", "g.csv"],
-                          capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "-m", "msslam_teach", "grade", "--assignment", ASSIGNMENT, "nobody.ipynb", "--out", "g.csv"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=120,
+    )
     assert proc.returncode == 2 and proc.stderr.strip() == "msslam-teach: error: SUBMISSION 'nobody.ipynb': no such file or folder"
 
 
@@ -491,13 +537,18 @@ def test_objects_passed_in_keep_their_methods_and_their_exceptions_come_back():
 
     robot, truth, cleanup = _robot_for(0, "default", JOIST_START, None, False)
     tracked = TrackedRobot(robot, truth, budget=4)
-    cells = [(0, "def sense(robot, n):\n"
-                 "    out = []\n"
-                 "    for _ in range(n):\n"
-                 "        scan = robot.scan()\n"
-                 "        out.append(float(scan.get('joist').data))\n"
-                 "        robot.drive(1.0)\n"
-                 "    return out, isinstance(scan, tuple), scan.__class__.__name__\n")]
+    cells = [
+        (
+            0,
+            "def sense(robot, n):\n"
+            "    out = []\n"
+            "    for _ in range(n):\n"
+            "        scan = robot.scan()\n"
+            "        out.append(float(scan.get('joist').data))\n"
+            "        robot.drive(1.0)\n"
+            "    return out, isinstance(scan, tuple), scan.__class__.__name__\n",
+        )
+    ]
     try:
         with NotebookProcess(Limits(timeout=60)) as nbp:
             assert nbp.start("x.ipynb", cells, {}).status == "ok"
@@ -527,21 +578,25 @@ def test_master_plan_runs_the_given_code_and_takes_what_the_student_fills_in():
     def cell(kind, src):
         return {"cell_type": kind, "metadata": {}, "source": src}
 
-    master = {"cells": [
-        cell("code", "import numpy as np\ndata = np.arange(4)"),
-        cell("raw", "# BEGIN QUESTION\nname: q1"),
-        cell("raw", "# BEGIN SOLUTION"),
-        cell("code", "import numpy as np\nverdicts = {'A': None}\n# BEGIN SOLUTION\nfor key in verdicts:\n    verdicts[key] = np.mean(data)\n"
-                     "# END SOLUTION\n\n\ndef f(line):\n    # BEGIN SOLUTION\n    return line\n    # END SOLUTION\n"),
-        cell("raw", "# END SOLUTION"),
-        cell("raw", "# BEGIN TESTS"),
-        cell("code", "assert f(1) == 1"),
-        cell("raw", "# END TESTS"),
-        cell("raw", "# END QUESTION"),
-    ]}
+    master = {
+        "cells": [
+            cell("code", "import numpy as np\ndata = np.arange(4)"),
+            cell("raw", "# BEGIN QUESTION\nname: q1"),
+            cell("raw", "# BEGIN SOLUTION"),
+            cell(
+                "code",
+                "import numpy as np\nverdicts = {'A': None}\n# BEGIN SOLUTION\nfor key in verdicts:\n    verdicts[key] = np.mean(data)\n"
+                "# END SOLUTION\n\n\ndef f(line):\n    # BEGIN SOLUTION\n    return line\n    # END SOLUTION\n",
+            ),
+            cell("raw", "# END SOLUTION"),
+            cell("raw", "# BEGIN TESTS"),
+            cell("code", "assert f(1) == 1"),
+            cell("raw", "# END TESTS"),
+            cell("raw", "# END QUESTION"),
+        ]
+    }
     plan = grade.master_plan(master)
-    assert [(s.kind, s.names) for s in plan] == [("run", ()), ("run", ()), ("run", ()), ("take", ("key",)), ("take", ("f",)),
-                                                 ("retake", ("np", "verdicts"))]
+    assert [(s.kind, s.names) for s in plan] == [("run", ()), ("run", ()), ("run", ()), ("take", ("key",)), ("take", ("f",)), ("retake", ("np", "verdicts"))]
     assert "assert" not in "".join(s.code for s in plan)  # tests are never part of the plan
     # a retaken name replaces the grader's value only with plain data: never with a notebook's module or function
     handle = wire.NotebookObject(wire.Channel(socket.socketpair()[0], "grader"), 1, "builtins:module", False)

@@ -52,7 +52,7 @@ def _norm(line: str) -> str:
     line = line.strip()
     for prompt in (">>> ", "... "):
         if line.startswith(prompt):
-            line = line[len(prompt):]
+            line = line[len(prompt) :]
     if line in (">>>", "..."):
         line = ""
     return " ".join(line.split())
@@ -173,10 +173,13 @@ def prove_no_answer_key(bundle: Path) -> dict:
                 found.append(f"{name}: {len(run)} lines of a {kind} of {stem}: {run}")
     assert not found, "the bundle holds part of the answer key:\n" + "\n".join(found[:20])
     return {
-        "files": files, "texts": texts,
+        "files": files,
+        "texts": texts,
         "solution_lines": len({line for _, lines in solutions for line in lines}),
-        "hidden_tests": len(hidden), "hidden_lines": len({line for _, lines in hidden for line in lines}),
-        "searched_alone": len([line for line in key_lines if line not in public]), "runs": len(runs),
+        "hidden_tests": len(hidden),
+        "hidden_lines": len({line for _, lines in hidden for line in lines}),
+        "searched_alone": len([line for line in key_lines if line not in public]),
+        "runs": len(runs),
     }
 
 
@@ -200,7 +203,10 @@ def test_release_holds_the_library_exercises_and_built_book(bundle):
     assert summary["bytes"] == sum(sizes.values()) == sum((out / f).stat().st_size for f in files)
     tops = {f.split("/")[0] for f in files}
     assert tops == {"README.md", "Makefile", "pyproject.toml", "RELEASE.json", "msslam_teach", "exercises", "book"}
-    print(f"\nrelease: {len(files)} files, {summary['bytes'] / 2**20:.1f} MB; " + ", ".join(f"{k}: {v['files']} files {v['bytes'] / 2**20:.2f} MB" for k, v in summary["parts"].items()))
+    print(
+        f"\nrelease: {len(files)} files, {summary['bytes'] / 2**20:.1f} MB; "
+        + ", ".join(f"{k}: {v['files']} files {v['bytes'] / 2**20:.2f} MB" for k, v in summary["parts"].items())
+    )
     # every exercise, as otter assign wrote it
     for master in MASTERS:
         rel = f"exercises/{master.stem}/{master.stem}.ipynb"
@@ -211,7 +217,7 @@ def test_release_holds_the_library_exercises_and_built_book(bundle):
     assert not any("__pycache__" in f or f.endswith(".pyc") for f in files)
     # the built book, page for page
     pages = sorted(p.relative_to(bundle["html"]).as_posix() for p in bundle["html"].rglob("*.html"))
-    assert pages and [f[len("book/"):] for f in files if f.startswith("book/") and f.endswith(".html")] == pages
+    assert pages and [f[len("book/") :] for f in files if f.startswith("book/") and f.endswith(".html")] == pages
     assert "index.html" in pages
     # nothing from solutions/, by name or by content
     assert not any("solutions" in f.split("/") for f in files)
@@ -221,8 +227,13 @@ def test_release_holds_the_library_exercises_and_built_book(bundle):
     manifest = json.loads((out / "RELEASE.json").read_text())
     assert manifest["leaks"] == 0 and manifest["checked"]["hidden_tests"] == summary["checked"]["hidden_tests"] > 0
     # the library imports from the bundle, in a fresh process
-    proc = subprocess.run([sys.executable, "-c", "import msslam_teach, msslam_teach.world as w; print(msslam_teach.__file__); print(len(w.builtin_map('default').corners))"],
-                          capture_output=True, text=True, cwd=out, env={"PYTHONPATH": str(out), "PATH": "/usr/bin:/bin", "PYTHONDONTWRITEBYTECODE": "1"})
+    proc = subprocess.run(
+        [sys.executable, "-c", "import msslam_teach, msslam_teach.world as w; print(msslam_teach.__file__); print(len(w.builtin_map('default').corners))"],
+        capture_output=True,
+        text=True,
+        cwd=out,
+        env={"PYTHONPATH": str(out), "PATH": "/usr/bin:/bin", "PYTHONDONTWRITEBYTECODE": "1"},
+    )
     assert proc.returncode == 0, proc.stderr
     assert proc.stdout.splitlines()[0] == str(out / "msslam_teach" / "__init__.py") and int(proc.stdout.splitlines()[1]) > 4
     assert "make lab" in (out / "README.md").read_text() and "msslam-teach submit" in (out / "README.md").read_text()

@@ -51,14 +51,16 @@ def test_user_input_names_the_option_a_library_message_is_about():
             raise ValueError("something else")
     with pytest.raises(ZeroDivisionError):  # only ValueError is the user's
         with user_input("--method pf"):
-            1 / 0
+            _ = 1 / 0
 
 
 def test_installed_command_prints_a_bug_report_line(tmp_path):
     """A fresh process: the traceback of a real bug (here forced through the library) reaches the user with exit 1."""
-    code = ("import sys\nfrom msslam_teach import cli\nimport msslam_teach.commands.simulate as s\n"
-            "def bad(args):\n    raise KeyError('internal table')\n"
-            "s.run = bad\nsys.exit(cli.main(['simulate']))")
+    code = (
+        "import sys\nfrom msslam_teach import cli\nimport msslam_teach.commands.simulate as s\n"
+        "def bad(args):\n    raise KeyError('internal table')\n"
+        "s.run = bad\nsys.exit(cli.main(['simulate']))"
+    )
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path, timeout=300)
     assert proc.returncode == 1
     assert "Traceback" in proc.stderr and "KeyError: 'internal table'" in proc.stderr and "this is a bug" in proc.stderr

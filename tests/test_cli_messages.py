@@ -18,7 +18,7 @@ def _err(capsys, argv):
     assert code == 2, (argv, out.out, out.err)
     assert out.err.count("\n") == 1 and "Traceback" not in out.err, out.err
     assert out.err.startswith("msslam-teach: error: ")
-    return out.err[len("msslam-teach: error: "):].strip()
+    return out.err[len("msslam-teach: error: ") :].strip()
 
 
 @pytest.mark.parametrize("command", [["simulate"], ["localize"], ["slam"], ["joist-nn"], ["virtual-robot"]])
@@ -32,29 +32,26 @@ def test_sensors_failures_and_kidnaps_are_checked_the_same_way_everywhere(capsys
 
     known = ", ".join(cli_sensors())  # the sensor registry's scan sensors: the built-in four first
     assert known.startswith("ir, joist, light, compass")
-    assert _err(capsys, command + ["--sensors", ""]) == (
-        f"--sensors '': expected a comma list of {known}, or none / all (write none for no sensors)")
-    assert _err(capsys, command + ["--sensors", "ir,sonar"]) == (
-        f"--sensors ir,sonar: unknown sensor 'sonar'; expected a comma list of {known}, or none / all")
+    assert _err(capsys, command + ["--sensors", ""]) == (f"--sensors '': expected a comma list of {known}, or none / all (write none for no sensors)")
+    assert _err(capsys, command + ["--sensors", "ir,sonar"]) == (f"--sensors ir,sonar: unknown sensor 'sonar'; expected a comma list of {known}, or none / all")
     assert _err(capsys, command + ["--kidnap", "500"]) == "--kidnap 500: expected a step from 1 to 63 (the route of map default has 64 steps)"
     assert _err(capsys, command + ["--kidnap", "0"]) == "--kidnap 0: expected a step number >= 1"
     if command[0] == "localize":
         return  # localize takes no --fail
     assert _err(capsys, command + ["--sensors", "ir", "--fail", "light@10"]) == (
-        "--fail light@10: light is not among the sensors in use (ir); add it to --sensors or drop this --fail")
-    assert _err(capsys, command + ["--fail", "ir@40-20"]) == (
-        "--fail ir@40-20: the window ends (step 20) before it starts (step 40); expected FIRST <= LAST")
-    assert _err(capsys, command + ["--fail", "ir@70"]) == (
-        "--fail ir@70: step 70 is past the end of the run (64 steps); expected a first step from 1 to 63")
-    assert _err(capsys, command + ["--fail", "ir@10", "--fail", "ir@30"]) == (
-        "--fail ir@30: ir already fails (--fail ir@10); give one window per sensor")
+        "--fail light@10: light is not among the sensors in use (ir); add it to --sensors or drop this --fail"
+    )
+    assert _err(capsys, command + ["--fail", "ir@40-20"]) == ("--fail ir@40-20: the window ends (step 20) before it starts (step 40); expected FIRST <= LAST")
+    assert _err(capsys, command + ["--fail", "ir@70"]) == ("--fail ir@70: step 70 is past the end of the run (64 steps); expected a first step from 1 to 63")
+    assert _err(capsys, command + ["--fail", "ir@10", "--fail", "ir@30"]) == ("--fail ir@30: ir already fails (--fail ir@10); give one window per sensor")
     assert _err(capsys, command + ["--fail", "sonar@3"]) == f"--fail sonar@3: unknown sensor 'sonar'; expected one of {known}"
 
 
 @pytest.mark.parametrize("command", [["table", "6.1"], ["localize"], ["joist-nn"]])
 def test_an_absurd_seed_count_is_refused_at_once(capsys, command):
     assert _err(capsys, command + ["--seeds", "1000000000"]) == (
-        "--seeds 1000000000: expected a number of seeds from 1 to 10,000 (run more as several sweeps of at most 10,000 seeds)")
+        "--seeds 1000000000: expected a number of seeds from 1 to 10,000 (run more as several sweeps of at most 10,000 seeds)"
+    )
 
 
 @pytest.fixture(scope="module")
@@ -77,24 +74,32 @@ def logs(tmp_path_factory):
 def test_log_messages_name_the_file_the_line_and_the_problem(capsys, logs):
     d = logs
     assert _err(capsys, ["replay", str(d / "folder")]) == (
-        f"log '{d / 'folder'}' is a directory; expected a JSON Lines log file (written by simulate --log or robot --log)")
+        f"log '{d / 'folder'}' is a directory; expected a JSON Lines log file (written by simulate --log or robot --log)"
+    )
     assert _err(capsys, ["replay", str(d / "garbled.jsonl")]) == (
-        f"log '{d / 'garbled.jsonl'}' line 1: is not a valid log line (not UTF-8 text (byte 0xff at column 1); is this a log file?)")
+        f"log '{d / 'garbled.jsonl'}' line 1: is not a valid log line (not UTF-8 text (byte 0xff at column 1); is this a log file?)"
+    )
     assert _err(capsys, ["replay", str(d / "map.json")]) == (
-        f"log '{d / 'map.json'}' line 1: is not a valid log line (this is a map file, not a log (give a map to --map))")
+        f"log '{d / 'map.json'}' line 1: is not a valid log line (this is a map file, not a log (give a map to --map))"
+    )
     assert _err(capsys, ["replay", str(d / "missing.jsonl")]) == (
-        f"log '{d / 'missing.jsonl'}' line 3: is not a valid log line (the step has no control field; a step needs control and readings)")
+        f"log '{d / 'missing.jsonl'}' line 3: is not a valid log line (the step has no control field; a step needs control and readings)"
+    )
     assert _err(capsys, ["replay", str(d / "cut.jsonl")]) == (
-        f"log '{d / 'cut.jsonl'}' line 6: is not a valid log line (the line is cut short (no end of line): the run stopped while writing it)")
+        f"log '{d / 'cut.jsonl'}' line 6: is not a valid log line (the line is cut short (no end of line): the run stopped while writing it)"
+    )
     assert _err(capsys, ["replay", str(d / "ir.jsonl"), "--sensors", "compass"]) == (
-        "--sensors compass: the log has no compass readings; it has readings of ir")
+        "--sensors compass: the log has no compass readings; it has readings of ir"
+    )
 
 
 def test_a_map_and_an_output_path_are_checked_before_anything_runs(capsys, logs, tmp_path):
     assert _err(capsys, ["simulate", "--map", str(logs / "folder")]) == (
-        f"--map {logs / 'folder'}: expected a built-in map (default, tight, rotated) or a .json map file")
+        f"--map {logs / 'folder'}: expected a built-in map (default, tight, rotated) or a .json map file"
+    )
     assert _err(capsys, ["simulate", "--log", str(tmp_path / "no" / "run.jsonl")]) == (
-        f"--log {tmp_path / 'no' / 'run.jsonl'}: the folder {tmp_path / 'no'} does not exist")
+        f"--log {tmp_path / 'no' / 'run.jsonl'}: the folder {tmp_path / 'no'} does not exist"
+    )
     assert _err(capsys, ["demo", "--out", str(tmp_path)]) == f"--out {tmp_path}: is a directory; expected a file name to write"
     assert not (tmp_path / "no").exists()
 

@@ -19,7 +19,7 @@ def _heavy_after(code: str) -> list:
     proc = subprocess.run([sys.executable, "-c", probe], capture_output=True, text=True, timeout=300)
     assert proc.returncode == 0, proc.stderr
     line = [x for x in proc.stdout.splitlines() if x.startswith("HEAVY=")][-1]
-    return [m for m in line[len("HEAVY="):].split(",") if m]
+    return [m for m in line[len("HEAVY=") :].split(",") if m]
 
 
 def test_help_imports_nothing_heavy_and_not_numpy():
@@ -92,9 +92,11 @@ def test_the_parser_s_static_sensor_names_are_the_registry_s():
 
 
 def test_simulate_runs_without_torch_scipy_stats_or_matplotlib(tmp_path):
-    code = ("from msslam_teach import cli\nimport contextlib, io\nbuf = io.StringIO()\n"
-            "with contextlib.redirect_stdout(buf):\n    assert cli.main(['simulate', '--json']) == 0\n"
-            "import json\nassert json.loads(buf.getvalue())['steps'] == 64")
+    code = (
+        "from msslam_teach import cli\nimport contextlib, io\nbuf = io.StringIO()\n"
+        "with contextlib.redirect_stdout(buf):\n    assert cli.main(['simulate', '--json']) == 0\n"
+        "import json\nassert json.loads(buf.getvalue())['steps'] == 64"
+    )
     assert _heavy_after(code) == []
 
 

@@ -120,7 +120,14 @@ def test_bench_units_follow_the_names():
     from msslam_teach.bench import _show, format_table, unit
 
     assert [unit(n) for n in ("scan_seconds", "median_s", "rtt_ms_median", "steps_per_second_100", "ratio_1e4_over_1e2", "grid_accuracy", "walls")] == [
-        "s", "s", "ms", "/s", "×", "fraction", ""]
+        "s",
+        "s",
+        "ms",
+        "/s",
+        "×",
+        "fraction",
+        "",
+    ]
     assert _show(0.0005, "s") == "500 µs" and _show(0.25, "s") == "250 ms" and _show(2.5, "s") == "2.5 s" and _show(123456.0, "/s") == "123,456 /s"
     text = format_table({"machine": {"python": "3.11"}, "pf": {"step_seconds": {"100": 0.002}}})
     assert "step_seconds.100" in text and "2 ms" in text
@@ -147,7 +154,7 @@ def test_chapter_5_and_the_kidnap_scores_use_the_same_rule():
         truth = np.zeros((e.size, 3))
         est = np.column_stack([e, np.zeros(e.size), np.zeros(e.size)])
         o = kidnap_outcome(est, truth, k, [k])
-        assert (np.isnan(o["steps_to_converge"]) if i is None else o["steps_to_converge"] == i - k)
+        assert np.isnan(o["steps_to_converge"]) if i is None else o["steps_to_converge"] == i - k
 
 
 def test_the_cli_counts_convergence_by_that_rule(capsys):

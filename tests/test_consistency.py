@@ -119,8 +119,8 @@ def test_bad_input_is_refused():
 
 def test_the_tasks_run_the_tables_runs():
     """The FastSLAM task is Table 6.1's run of the same sensors and seed; the particle filter's is SimulationTask's."""
-    from msslam_teach.experiments.simulate import SimulationTask
     from msslam_teach.experiments.runner import ExperimentTask
+    from msslam_teach.experiments.simulate import SimulationTask
     from msslam_teach.slam.experiments import get_table
 
     distance = next(e for e in get_table("6.1") if e.name == "distance")

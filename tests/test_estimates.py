@@ -67,7 +67,9 @@ def test_thesis_kmeans_on_one_cloud_and_merging():
 def test_best_and_circular():
     p = ParticleSet([1, 2, 3], [4, 5, 6], [0.1, 0.2, 0.3], [-5.0, -1.0, -3.0])
     np.testing.assert_allclose(best_particle(p), [2, 5, 0.2])
-    assert circular_mean([np.pi - 0.1, -np.pi + 0.1]) == pytest.approx(np.pi, abs=1e-9) or circular_mean([np.pi - 0.1, -np.pi + 0.1]) == pytest.approx(-np.pi, abs=1e-9)
+    assert circular_mean([np.pi - 0.1, -np.pi + 0.1]) == pytest.approx(np.pi, abs=1e-9) or circular_mean([np.pi - 0.1, -np.pi + 0.1]) == pytest.approx(
+        -np.pi, abs=1e-9
+    )
     assert np.isfinite(circular_mean([0.0, np.pi]))
 
 

@@ -37,8 +37,7 @@ FLASH_BYTES, RAM_BYTES = 32768, 2048
 DEBIAN_PACKAGES = "gcc-avr avr-libc arduino-core-avr arduino-mk simavr libsimavr-dev clang"
 
 AVR_TOOLS = {"make": "make", "avr-gcc": "gcc-avr", "avr-size": "binutils-avr", "avr-nm": "binutils-avr"}
-AVR_FILES = {"/usr/share/arduino/Arduino.mk": "arduino-mk",
-             "/usr/share/arduino/hardware/arduino/avr/cores/arduino/Arduino.h": "arduino-core-avr"}
+AVR_FILES = {"/usr/share/arduino/Arduino.mk": "arduino-mk", "/usr/share/arduino/hardware/arduino/avr/cores/arduino/Arduino.h": "arduino-core-avr"}
 SIMAVR_FILES = {"/usr/include/simavr/sim_avr.h": "libsimavr-dev"}
 
 
@@ -49,8 +48,7 @@ def need(what: str, tools=(), files=None) -> None:
     missing += [f"{p} (Debian package {pkg})" for p, pkg in (files or {}).items() if not Path(p).exists()]
     if not missing:
         return
-    msg = (f"firmware test '{what}' needs {', '.join(missing)}; install with "
-           f"`apt-get install {DEBIAN_PACKAGES}` (.ci/run does)")
+    msg = f"firmware test '{what}' needs {', '.join(missing)}; install with `apt-get install {DEBIAN_PACKAGES}` (.ci/run does)"
     if REQUIRE_ALL:
         pytest.fail(f"{msg} — MSSLAM_REQUIRE_ALL=1, so a missing tool is a failure, not a skip")
     pytest.skip(msg)
@@ -76,6 +74,7 @@ def test_a_missing_tool_skips_with_its_package_or_fails_in_ci(monkeypatch):
 
 
 # ---------------------------------------------------------------- build
+
 
 @pytest.fixture(scope="module")
 def firmware_build():
@@ -114,6 +113,7 @@ def test_board_build_has_no_simulated_plant_and_the_sim_build_has_one(firmware_b
 
 # ---------------------------------------------------------------- host tests and fuzzing
 
+
 def test_host_unit_tests_pass_under_asan_and_ubsan():
     need("host-test", {"make": "make", "g++": "g++", "python3": "python3"})
     out = run_make("host-test")
@@ -139,6 +139,7 @@ def test_fuzzing_the_frame_parser_finds_no_crash():
 
 # ---------------------------------------------------------------- firmware in the loop
 
+
 @pytest.fixture()
 def bridge(firmware_build):
     """Start the simulated-plant firmware ELF in simavr: ``start(*bridge_args) -> pty path``.
@@ -151,8 +152,7 @@ def bridge(firmware_build):
     procs = []
 
     def start(*args):
-        proc = subprocess.Popen([str(BRIDGE), "-t", "300", *args, str(SIM_ELF)], stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True, cwd=str(FW))
+        proc = subprocess.Popen([str(BRIDGE), "-t", "300", *args, str(SIM_ELF)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=str(FW))
         procs.append(proc)
         sel = selectors.DefaultSelector()
         sel.register(proc.stdout, selectors.EVENT_READ)
@@ -229,8 +229,7 @@ def test_simavr_serial_robot_handshake_and_round_trips(simavr):
         status = robot.status()
         assert status["motors"] == 0 and status["deadman_ms"] == 2000
         assert status["last_seq"] == 504  # PING 500, PING 501, DRIVE 502, TURN 503, SCAN 504
-        print(f"handshake {handshake_s:.3f} s, PING round trip {rtt * 1000:.1f} ms, "
-              f"round trips {[round(t, 3) for t in robot.round_trips]}")
+        print(f"handshake {handshake_s:.3f} s, PING round trip {rtt * 1000:.1f} ms, round trips {[round(t, 3) for t in robot.round_trips]}")
 
 
 def test_simavr_rejects_corrupted_and_malformed_frames(simavr):

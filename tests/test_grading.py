@@ -84,7 +84,9 @@ def test_exercises_match_fresh_assign(master, graded):
     committed = ROOT / "exercises" / master.stem
     assert committed.is_dir(), f"exercises/{master.stem}/ is missing: run `make assign`"
     fresh_files = sorted(p.relative_to(fresh) for p in fresh.rglob("*") if p.is_file())
-    committed_files = sorted(p.relative_to(committed) for p in committed.rglob("*") if p.is_file() and "__pycache__" not in p.parts and ".ipynb_checkpoints" not in p.parts)
+    committed_files = sorted(
+        p.relative_to(committed) for p in committed.rglob("*") if p.is_file() and "__pycache__" not in p.parts and ".ipynb_checkpoints" not in p.parts
+    )
     assert committed_files == fresh_files, "exercises/ holds other files than otter assign writes: run `make assign`"
     for rel in fresh_files:
         assert filecmp.cmp(fresh / rel, committed / rel, shallow=False), f"exercises/{master.stem}/{rel} is stale: run `make assign`"

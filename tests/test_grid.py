@@ -58,15 +58,16 @@ def test_grid_posterior_equals_brute_force_bayes():
     rng = np.random.default_rng(5)
     prior = rng.uniform(0.1, 1.0, grid.shape)
     prior /= prior.sum()
-    models = {"joist": JoistModel.from_world(WORLD, NOISE), "light": LightModel.from_world(WORLD, NOISE),
-              "ir": IRCornerModel(WORLD, IRConfig(truncate=40.0))}
+    models = {"joist": JoistModel.from_world(WORLD, NOISE), "light": LightModel.from_world(WORLD, NOISE), "ir": IRCornerModel(WORLD, IRConfig(truncate=40.0))}
     b_fast, b_slow = prior.copy(), prior.copy()
     heading = 0.3
     for step, pose in enumerate([np.array([44.0, 58.0, 0.3]), np.array([46.0, 59.0, 0.3])]):
         control = Control(turn=0.0, drive=2.3)
-        readings = {"joist": Reading("joist", 0.0, float(WORLD.joists.is_joist(*pose[:2]))),
-                    "light": Reading("light", 0.0, float(wrap_angle(np.arctan2(80 - pose[1], 80 - pose[0]) - pose[2] + 0.05))),
-                    "ir": Reading("ir", 0.0, ir_scan(pose, WORLD, NOISE, np.random.default_rng(step)))}
+        readings = {
+            "joist": Reading("joist", 0.0, float(WORLD.joists.is_joist(*pose[:2]))),
+            "light": Reading("light", 0.0, float(wrap_angle(np.arctan2(80 - pose[1], 80 - pose[0]) - pose[2] + 0.05))),
+            "ir": Reading("ir", 0.0, ir_scan(pose, WORLD, NOISE, np.random.default_rng(step))),
+        }
         assert len(models["ir"].corners(readings["ir"])) > 0
         # the library: FFT prediction, fast maps, log-space product
         b_fast = predict_grid(b_fast, grid, control, heading, cfg)
@@ -190,8 +191,7 @@ def test_kidnapped_robot_is_found_again_with_a_little_uniform_mass():
     # filter re-find the heading as well as the position
     errs = {}
     for mix in (1e-3, 0.0):
-        r = simulate_run("default", ("ir", "joist", "light", "compass"), 0, "grid", kidnap=(10, 42),
-                         method_options={"heading_bins": 12, "uniform_mix": mix})
+        r = simulate_run("default", ("ir", "joist", "light", "compass"), 0, "grid", kidnap=(10, 42), method_options={"heading_bins": 12, "uniform_mix": mix})
         errs[mix] = _errors(r)
     assert errs[1e-3][10] > 50 and errs[0.0][10] > 50  # the jump itself
     assert np.all(errs[1e-3][15:] < 5.0)  # found again within a few steps

@@ -15,7 +15,24 @@ def _run(capsys, *argv):
 
 
 def test_json_reports_accuracies_epochs_and_time(capsys):
-    rc, out, _ = _run(capsys, "--encoding", "bin", "--map", "default", "--data", "random", "--samples", "1000", "--max-epochs", "25", "--patience", "10", "--seed", "2", "--json")
+    rc, out, _ = _run(
+        capsys,
+        "--encoding",
+        "bin",
+        "--map",
+        "default",
+        "--data",
+        "random",
+        "--samples",
+        "1000",
+        "--max-epochs",
+        "25",
+        "--patience",
+        "10",
+        "--seed",
+        "2",
+        "--json",
+    )
     assert rc == 0
     d = json.loads(out)
     assert d["config"]["encoding"] == "bin" and d["config"]["samples"] == 1000 and d["config"]["seed"] == 2
@@ -78,7 +95,10 @@ def test_bad_inputs_are_one_line_errors(capsys):
         (["--learning-rate", "0"], "--learning-rate 0: expected a finite number > 0"),
         (["--seed", "-3"], "--seed -3"),
         (["--figure", "4.99"], "unknown joist experiment"),
-        (["--encoding", "bin1d", "--data", "random", "--angle", "estimate", "--max-epochs", "1"], "--angle estimate: estimating the joist angle by line tracking needs path data"),
+        (
+            ["--encoding", "bin1d", "--data", "random", "--angle", "estimate", "--max-epochs", "1"],
+            "--angle estimate: estimating the joist angle by line tracking needs path data",
+        ),
         # the rotated room's lawn-mower path never runs along a joist: no angle to estimate from it
         (["--figure", "4.23-rotated", "--encoding", "bin1d", "--max-epochs", "1"], "--angle estimate: the path never follows a joist for 10 in"),
     ):

@@ -207,11 +207,11 @@ def test_odometry_jacobians_match_finite_differences():
         turn, drive = rng.uniform(-1.5, 1.5), rng.uniform(0, 6)
         G, V = kalman.odometry_jacobians(pose, turn, drive)
 
-        def g_pose(p):
+        def g_pose(p, pose=pose, turn=turn, drive=drive):
             out = kalman.odometry_motion(p, turn, drive)
             return np.array([out[0], out[1], pose[2] + turn + (p[2] - pose[2])])  # heading unwrapped
 
-        def g_control(u):
+        def g_control(u, pose=pose):
             out = kalman.odometry_motion(pose, u[0], u[1])
             return np.array([out[0], out[1], pose[2] + u[0]])
 

@@ -82,8 +82,17 @@ def test_cloud_likelihood_and_recovery_steps():
 
 
 def test_bad_kidnap_config():
-    for bad in (dict(threshold=0.0), dict(threshold=1.0), dict(patience=0), dict(patience=True), dict(quiet=-1), dict(smoothing=2.0),
-                dict(keep=1.0), dict(sensor_threshold=0.0), dict(sensor_threshold=1.5)):
+    for bad in (
+        dict(threshold=0.0),
+        dict(threshold=1.0),
+        dict(patience=0),
+        dict(patience=True),
+        dict(quiet=-1),
+        dict(smoothing=2.0),
+        dict(keep=1.0),
+        dict(sensor_threshold=0.0),
+        dict(sensor_threshold=1.5),
+    ):
         with pytest.raises(ValueError):
             LikelihoodRatioConfig(**bad)
     for bad in (dict(threshold=1.5), dict(patience=0), dict(quiet=2.5), dict(rule="max"), dict(surprise=0.0), dict(map_feature_weight=-1.0)):

@@ -23,7 +23,7 @@ from msslam_teach.learning import (
     train_network,
     uniform_samples,
 )
-from msslam_teach.learning.data import path_waypoints, points_along
+from msslam_teach.learning.data import path_waypoints
 from msslam_teach.learning.experiments import EXPERIMENTS, balanced_accuracy, constant_map_accuracy, get_experiment, joist_crossings, near_mask, sign_accuracy
 from msslam_teach.world.builtin import builtin_map
 
@@ -251,7 +251,7 @@ def test_training_follows_torch_optimizers_driven_by_autograd(optimizer):
     for _ in range(5):
         perm = torch.randperm(len(X), generator=gen)
         for start in range(0, len(X), 32):
-            idx = perm[start:start + 32]
+            idx = perm[start : start + 32]
             opt.zero_grad()
             torch.mean((net(X[idx]) - t[idx]) ** 2).backward()
             opt.step()

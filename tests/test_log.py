@@ -81,10 +81,10 @@ def test_truncated_last_line_is_rejected_with_its_number_and_earlier_lines_survi
 @pytest.mark.parametrize(
     "corrupt,line",
     [
-        (lambda ls: ls[:3] + ["{\"step\": 2, \"control\": 7}\n"] + ls[4:], 4),
+        (lambda ls: ls[:3] + ['{"step": 2, "control": 7}\n'] + ls[4:], 4),
         (lambda ls: ls[:3] + ["garbage\n"] + ls[4:], 4),
         (lambda ls: ls[:3] + ls[4:], 4),  # a missing step: step numbers jump
-        (lambda ls: ["{\"format\": \"other\"}\n"] + ls[1:], 1),
+        (lambda ls: ['{"format": "other"}\n'] + ls[1:], 1),
         (lambda ls: [ls[0].replace('"version":1', '"version":9')] + ls[1:], 1),
     ],
 )

@@ -87,7 +87,13 @@ def test_all_sensors_abstaining_leaves_weights_unchanged(fusion):
         def weight(self, reading, poses):
             return np.full(len(poses), np.nan)
 
-    pf = ParticleFilter(WORLD, {"ir": Silent()}, WORLD.start, PFConfig(particles=20, fusion=fusion, resampling=ResamplingPolicy("interval", interval=100)), np.random.default_rng(0))
+    pf = ParticleFilter(
+        WORLD,
+        {"ir": Silent()},
+        WORLD.start,
+        PFConfig(particles=20, fusion=fusion, resampling=ResamplingPolicy("interval", interval=100)),
+        np.random.default_rng(0),
+    )
     pf.particles.log_w = np.log(np.linspace(0.1, 1.0, 20))
     before = pf.particles.weights().copy()
     scan = Scan([Reading("ir", 0.0, None)])
@@ -118,8 +124,20 @@ def test_bad_inputs_give_clear_errors():
 
 
 def test_cli_options_are_accepted():
-    pf = make_pf(WORLD, WORLD.start, SENSORS, np.random.default_rng(0), particles=30, resample="residual", unknown_start=False, kidnap=32,
-                 map="default", seed=0, json=True, method="pf")
+    pf = make_pf(
+        WORLD,
+        WORLD.start,
+        SENSORS,
+        np.random.default_rng(0),
+        particles=30,
+        resample="residual",
+        unknown_start=False,
+        kidnap=32,
+        map="default",
+        seed=0,
+        json=True,
+        method="pf",
+    )
     assert pf.particles.n == 30 and pf.config.resampler == "residual" and pf.detector is not None
     pf = make_pf(WORLD, WORLD.start, SENSORS, np.random.default_rng(0), resampling="interval", interval=4)
     assert pf.config.resampling.interval == 4

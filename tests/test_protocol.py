@@ -107,8 +107,10 @@ def test_numbers():
         P.format_number(float("nan"))
 
 
-@pytest.mark.parametrize("seq,fields,needle", [(-1, ("PING",), "seq"), (65536, ("PING",), "seq"), (1, ("A B",), "spaces"),
-                                               (1, ("A*",), "spaces"), (1, ("",), "non-empty"), (1, ("x" * 95,), "longer")])
+@pytest.mark.parametrize(
+    "seq,fields,needle",
+    [(-1, ("PING",), "seq"), (65536, ("PING",), "seq"), (1, ("A B",), "spaces"), (1, ("A*",), "spaces"), (1, ("",), "non-empty"), (1, ("x" * 95,), "longer")],
+)
 def test_encode_frame_rejects_bad_input(seq, fields, needle):
     with pytest.raises(ValueError, match=needle):
         P.encode_frame(seq, *fields)
@@ -120,8 +122,9 @@ def test_scan_round_trip_and_line_length():
     rng = np.random.default_rng(2)
     ranges = rng.uniform(0, 100, angles.size)
     ranges[::7] = np.inf
-    scan = Scan([Reading("ir", 12.0, RangeScan(angles, ranges, 100.0)), Reading("joist", 12.0, 1.0),
-                 Reading("light", 12.0, -0.4213), Reading("compass", 12.0, 3.0)])
+    scan = Scan(
+        [Reading("ir", 12.0, RangeScan(angles, ranges, 100.0)), Reading("joist", 12.0, 1.0), Reading("light", 12.0, -0.4213), Reading("compass", 12.0, 3.0)]
+    )
     lines = P.encode_scan(65535, scan, 4294967295)
     assert len(lines) == 15 + 3 + 1 and all(len(l) <= P.MAX_LINE for l in lines)
     replies = [P.parse_reply(P.parse_frame(l)) for l in lines]
@@ -144,7 +147,12 @@ def test_bounded_fuzz_run_finds_no_failure(tmp_path, vectors):
     corpus.mkdir()
     for i, v in enumerate(vectors["commands"] + vectors["bad_frames"] + vectors["replies"]):
         (corpus / f"v{i}").write_bytes(bytes.fromhex(v["hex"]))
-    proc = subprocess.run([sys.executable, str(ROOT / "tests" / "fuzz_protocol_codec.py"), "-runs=6000", "-seed=1",
-                           "-max_len=200", str(corpus)], capture_output=True, text=True, timeout=300, cwd=ROOT)
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "tests" / "fuzz_protocol_codec.py"), "-runs=6000", "-seed=1", "-max_len=200", str(corpus)],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=ROOT,
+    )
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "Done 6000 runs" in proc.stderr

@@ -42,7 +42,7 @@ def _flat(text: str) -> str:
 
 
 def _block(start: str, lines: int) -> list:
-    for first, run in RUNS.items():
+    for run in RUNS.values():
         for i, line in enumerate(run):
             if line.startswith(start):
                 return [l for l in run[i : i + lines] if l.strip()]
@@ -113,7 +113,7 @@ def test_quotes_are_verbatim():
 
 
 def test_thesis_values_agree_with_the_experiments_thesis_column():
-    from msslam_teach.slam.experiments import THESIS, TABLES
+    from msslam_teach.slam.experiments import TABLES, THESIS
 
     for table, rows in THESIS.items():
         for row, metrics in rows.items():
@@ -196,8 +196,13 @@ def test_error_table_sets_ours_beside_the_thesis():
 
 
 def test_c2_table_and_ratio():
-    fake = _fake_table("C.2", {"distance": {"mse_before": 8.0, "max_before": 4.0, "mse_after": 30.0, "max_after": 8.0},
-                               "all": {"mse_before": 3.0, "max_before": 3.0, "mse_after": 10.0, "max_after": 6.0}})
+    fake = _fake_table(
+        "C.2",
+        {
+            "distance": {"mse_before": 8.0, "max_before": 4.0, "mse_after": 30.0, "max_after": 8.0},
+            "all": {"mse_before": 3.0, "max_before": 3.0, "mse_after": 10.0, "max_after": 6.0},
+        },
+    )
     header, rows = rp.c2_table(fake)
     assert header == ["metric", "thesis: distance only", "ours: distance only", "thesis: all sensors", "ours: all sensors"]
     assert [r[0] for r in rows][2] == "Mean Square Error After Failure (in²)"
@@ -208,8 +213,12 @@ def test_c2_table_and_ratio():
 
 
 def test_claims_table_verdicts():
-    fake61 = _fake_table("6.1", {"none": {"mse": 40.0}, "distance": {"mse": 13.0}, "joist": {"mse": 30.0}, "distance+joist": {"mse": 13.2},
-                                 "light": {"mse": 9.0}, "all": {"mse": 4.0}}, spread=0.3, n=8)
+    fake61 = _fake_table(
+        "6.1",
+        {"none": {"mse": 40.0}, "distance": {"mse": 13.0}, "joist": {"mse": 30.0}, "distance+joist": {"mse": 13.2}, "light": {"mse": 9.0}, "all": {"mse": 4.0}},
+        spread=0.3,
+        n=8,
+    )
     fakec2 = _fake_table("C.2", {"distance": {"mse_after": 35.0}, "all": {"mse_after": 11.0}}, n=8)
     header, rows = rp.claims_table({"6.1": fake61, "C.2": fakec2})
     verdicts = {r[1].split(" (")[0]: r[4] for r in rows}
@@ -222,11 +231,25 @@ def test_claims_table_verdicts():
 
 
 def test_rules_table_and_claims_under_the_thesis_rules():
-    ours = _fake_table("6.1", {"distance+joist": {"mse": 8.0, "max_error": 5.6}, "all": {"mse": 4.0, "max_error": 4.5},
-                               "distance": {"mse": 13.0, "max_error": 6.4}, "none": {"mse": 40.0, "max_error": 10.0},
-                               "joist": {"mse": 24.0, "max_error": 8.8}, "light": {"mse": 14.0, "max_error": 7.6}}, spread=0.3, n=6)
-    theirs = _fake_table("6.1", {"distance+joist": {"mse": 16.5, "max_error": 9.4}, "all": {"mse": 10.7, "max_error": 7.3},
-                                 "distance": {"mse": 16.4, "max_error": 8.0}}, spread=0.3, n=6)["rows"]
+    ours = _fake_table(
+        "6.1",
+        {
+            "distance+joist": {"mse": 8.0, "max_error": 5.6},
+            "all": {"mse": 4.0, "max_error": 4.5},
+            "distance": {"mse": 13.0, "max_error": 6.4},
+            "none": {"mse": 40.0, "max_error": 10.0},
+            "joist": {"mse": 24.0, "max_error": 8.8},
+            "light": {"mse": 14.0, "max_error": 7.6},
+        },
+        spread=0.3,
+        n=6,
+    )
+    theirs = _fake_table(
+        "6.1",
+        {"distance+joist": {"mse": 16.5, "max_error": 9.4}, "all": {"mse": 10.7, "max_error": 7.3}, "distance": {"mse": 16.4, "max_error": 8.0}},
+        spread=0.3,
+        n=6,
+    )["rows"]
     header, rows = rp.rules_table(ours, theirs)
     assert [r[0] for r in rows] == ["Distance Sensor Only", "Distance and Joist Sensors", "All Sensors"]  # the thesis' order, rows run only
     assert rows[2][1] == "6.83" and rows[2][3].startswith(f"{theirs['all']['summary']['mse']['mean']:.2f} [")
@@ -248,7 +271,7 @@ def test_odometry_drift_grows_with_the_steps():
 
 
 def test_html_table_is_escaped_and_labelled():
-    out = rp.html_table(["a", "b < c"], [["row & 1", "x"], ["row 2", "<script>"]], caption="Table \"1\"", strong=[1])
+    out = rp.html_table(["a", "b < c"], [["row & 1", "x"], ["row 2", "<script>"]], caption='Table "1"', strong=[1])
     assert "<caption>Table &quot;1&quot;</caption>" in out
     assert '<th scope="col">b &lt; c</th>' in out
     assert '<th scope="row">row &amp; 1</th>' in out
@@ -290,19 +313,47 @@ def test_joist_verdicts_and_table():
 
 def test_recovery_and_learned_map_tables():
     unknown = {"seeds": 20, "within": 20, "found_within": 18, "converged": 20, "steps_to_converge": summarize([3, 5, 22, 27]), "alarms": 1}
-    pf = {"seeds": 20, "kidnap": [32, 48], "detected": 20, "recovered": 19, "false_alarms": 0,
-          "steps_to_detect": summarize([2, 3, 4]), "steps_to_recover": summarize([2, 8])}
-    slam = {"seeds": 20, "config": {"kidnap": [60, 28]}, "detected": 20, "recovered": 20, "false_alarms": 0,
-            "steps_to_detect": summarize([1, 1]), "steps_to_converge": summarize([2, 3])}
+    pf = {
+        "seeds": 20,
+        "kidnap": [32, 48],
+        "detected": 20,
+        "recovered": 19,
+        "false_alarms": 0,
+        "steps_to_detect": summarize([2, 3, 4]),
+        "steps_to_recover": summarize([2, 8]),
+    }
+    slam = {
+        "seeds": 20,
+        "config": {"kidnap": [60, 28]},
+        "detected": 20,
+        "recovered": 20,
+        "false_alarms": 0,
+        "steps_to_detect": summarize([1, 1]),
+        "steps_to_converge": summarize([2, 3]),
+    }
     header, rows = rp.recovery_table(unknown, pf, slam)
     assert rows[0][3] == "18 of 20 within 20 steps" and rows[1][5] == "19 of 20" and rows[2][7] == "0"
     assert rows[0][7] == "— (1 raised while searching)"
     assert "After 20 steps" in rows[0][1] and "p. 188" in rows[1][1]
     base = [10.0, 20.0, 30.0]
-    comparison = {"tables": {"new": {"ir_only": summarize(base), "rows": [
-        {"key": "true_map", "design": None, "mse": summarize([5.0, 6.0, 7.0]), "difference": summarize([-5.0, -14.0, -23.0]), "better": 3, "n": 3},
-        {"key": "mixture:0.25", "design": object(), "mse": summarize([8.0, 25.0, 20.0]), "difference": summarize([-2.0, 5.0, -10.0]), "better": 2, "n": 3},
-    ]}}}
+    comparison = {
+        "tables": {
+            "new": {
+                "ir_only": summarize(base),
+                "rows": [
+                    {"key": "true_map", "design": None, "mse": summarize([5.0, 6.0, 7.0]), "difference": summarize([-5.0, -14.0, -23.0]), "better": 3, "n": 3},
+                    {
+                        "key": "mixture:0.25",
+                        "design": object(),
+                        "mse": summarize([8.0, 25.0, 20.0]),
+                        "difference": summarize([-2.0, 5.0, -10.0]),
+                        "better": 2,
+                        "n": 3,
+                    },
+                ],
+            }
+        }
+    }
     header, rows = rp.learned_map_table(comparison)
     row = dict(zip(header, rows[0]))
     assert row["learned map better on"] == "2 of 3" and row["the thesis' error reduction, over our seeds"] == "not shown"
@@ -315,8 +366,8 @@ def test_recovery_and_learned_map_tables():
 
 
 def test_rerun_designs_on_one_seed_are_paired_and_match_the_library_run():
-    from msslam_teach.learning import TrainConfig
     from msslam_teach.experiments.slam_runs import compare_rerun_designs
+    from msslam_teach.learning import TrainConfig
     from msslam_teach.slam.training import RerunDesign, train_joist_map_from_slam
 
     designs = (RerunDesign("mixture", 0.25), RerunDesign("gaussian", 0.05, 0.5))
@@ -341,8 +392,9 @@ def test_rerun_designs_on_one_seed_are_paired_and_match_the_library_run():
     # a second design on the same map is a different rerun
     assert new["rows"][2]["mse"]["mean"] != pytest.approx(new["rows"][1]["mse"]["mean"])
     # the drives the other way round, one design, no true map: the very same runs
-    other = compare_rerun_designs(seeds=[101], designs=designs[:1], drives=("same", "new"), true_map=False, executor="serial",
-                                  max_epochs=3, samples=300, particles=30)
+    other = compare_rerun_designs(
+        seeds=[101], designs=designs[:1], drives=("same", "new"), true_map=False, executor="serial", max_epochs=3, samples=300, particles=30
+    )
     for drive in ("same", "new"):
         assert [r["key"] for r in other["tables"][drive]["rows"]] == ["mixture:0.25"]
         assert other["tables"][drive]["ir_only"]["mean"] == pytest.approx(out["tables"][drive]["ir_only"]["mean"])

@@ -34,6 +34,7 @@ def _scan(pose, sigma=0.0, seed=0):
 
 # -- corners -------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("method", ["window", "split_merge"])
 def test_corners_found_where_the_walls_meet(method):
     pose = np.array([80.0, 15.0, np.deg2rad(-45.0)])  # looking at the room corner (100, 0)
@@ -100,6 +101,7 @@ def test_bad_scans_raise_naming_the_value():
 
 # -- IR ----------------------------------------------------------------------
 
+
 def test_ir_weight_prefers_the_true_pose():
     pose = np.array([45.0, 60.0, 0.0])
     model = IRCornerModel.from_world(WORLD, NOISE)
@@ -159,6 +161,7 @@ def test_ir_rejects_the_wrong_reading_and_bad_poses():
 
 # -- joist -------------------------------------------------------------------
 
+
 def test_joist_map_marks_the_joists_and_is_cached_per_value():
     model = JoistModel.from_world(WORLD, NOISE)
     on = model.likelihood_grid(Reading("joist", 0.0, 1.0), GRID)
@@ -192,6 +195,7 @@ def test_joist_bad_reading_raises():
 
 
 # -- light -------------------------------------------------------------------
+
 
 def test_light_map_is_a_trimmed_widening_line():
     pose = np.array([40.0, 40.0, 0.3])
@@ -236,6 +240,7 @@ def test_light_candidates_fall_near_the_true_position():
 
 
 # -- headings and the encoder ---------------------------------------------------
+
 
 def test_compass_scores_headings_only():
     model = CompassModel.from_world(WORLD, NOISE)

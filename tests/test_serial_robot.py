@@ -16,7 +16,6 @@ from msslam_teach.sim.robot import Simulator
 from msslam_teach.sim.route import plan_route
 from msslam_teach.world.builtin import load_map
 
-
 # every test here must stop the threads it starts (fixture in conftest.py)
 pytestmark = pytest.mark.usefixtures("no_leftover_threads")
 

@@ -185,9 +185,13 @@ def test_simulator_streams_are_the_seed_children_by_index():
     for i, name in enumerate(_STREAMS):
         assert np.array_equal(sim._rng[name].random(4), np.random.default_rng(spawned[i]).random(4)), name
     # a two-level key is the spawn of a spawn; a SeedSequence seed is extended below its own key
-    assert np.array_equal(np.random.default_rng(seeds.child(5, (0, 0))).random(3), np.random.default_rng(np.random.SeedSequence(5).spawn(1)[0].spawn(1)[0]).random(3))
+    assert np.array_equal(
+        np.random.default_rng(seeds.child(5, (0, 0))).random(3), np.random.default_rng(np.random.SeedSequence(5).spawn(1)[0].spawn(1)[0]).random(3)
+    )
     parent = np.random.SeedSequence(5).spawn(3)[2]
-    assert np.array_equal(np.random.default_rng(seeds.child(parent, (1,))).random(3), np.random.default_rng(np.random.SeedSequence(5).spawn(3)[2].spawn(2)[1]).random(3))
+    assert np.array_equal(
+        np.random.default_rng(seeds.child(parent, (1,))).random(3), np.random.default_rng(np.random.SeedSequence(5).spawn(3)[2].spawn(2)[1]).random(3)
+    )
     assert parent.n_children_spawned == 0
     # a plug-in sensor's stream depends on its name only, and differs from every built-in stream
     a, b = sensor_stream(11, "east_range").random(4), sensor_stream(11, "east_range").random(4)

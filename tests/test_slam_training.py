@@ -112,9 +112,9 @@ def test_a_log_that_missed_a_resampling_refuses_to_guess_the_paths():
 
 
 def test_paths_of_a_real_run_are_the_filter_s_lineage():
-    from msslam_teach.slam.training import _slam_run
-    from msslam_teach.slam.fastslam import FastSLAMConfig
     from msslam_teach.sim.config import NoiseConfig
+    from msslam_teach.slam.fastslam import FastSLAMConfig
+    from msslam_teach.slam.training import _slam_run
     from msslam_teach.world.builtin import load_map
 
     world = load_map("default")
@@ -204,7 +204,7 @@ def test_the_rerun_scores_the_learned_map_as_a_chance_of_a_joist_with_a_high_flo
     p = joist.model.model.expected(xy)
     w1 = joist.weight(Reading("joist", 0.0, 1.0), poses)
     assert w1[np.argmax(p)] > w1[np.argmin(p)]
-    np.testing.assert_allclose(w1, 0.25 + 0.75 * (p + (1 - p) * np.exp(-0.5 / joist.model.model.config.sigma ** 2)))
+    np.testing.assert_allclose(w1, 0.25 + 0.75 * (p + (1 - p) * np.exp(-0.5 / joist.model.model.config.sigma**2)))
     # the earlier design is one argument away: eq. 5.3 around the expected reading, σ 0.5, floor 0.05
     old = train_joist_map_from_slam(4, samples=400, train_config=cfg, drive="new", likelihood="gaussian", learned_floor=0.05)
     cfg_old = old.with_map.extras["algorithm"].sensors["joist"].model.config
@@ -212,9 +212,13 @@ def test_the_rerun_scores_the_learned_map_as_a_chance_of_a_joist_with_a_high_flo
     # same training half, other rerun
     np.testing.assert_array_equal(old.samples.xy, res.samples.xy)
     assert old.metrics["mse_learned"] != res.metrics["mse_learned"]
-    for bad, match in (({"learned_floor": 1.0}, "learned_floor must be a number in"), ({"learned_floor": -0.1}, "learned_floor"),
-                       ({"learned_sigma": 0.0}, "learned_sigma must be a number > 0"), ({"likelihood": "cauchy"}, "likelihood must be one of"),
-                       ({"positions": "guessed"}, "positions must be one of drawn, true")):
+    for bad, match in (
+        ({"learned_floor": 1.0}, "learned_floor must be a number in"),
+        ({"learned_floor": -0.1}, "learned_floor"),
+        ({"learned_sigma": 0.0}, "learned_sigma must be a number > 0"),
+        ({"likelihood": "cauchy"}, "likelihood must be one of"),
+        ({"positions": "guessed"}, "positions must be one of drawn, true"),
+    ):
         with pytest.raises(ValueError, match=match):
             train_joist_map_from_slam(4, samples=10, train_config=cfg, **bad)
 
@@ -230,7 +234,7 @@ def test_true_positions_remove_only_the_slam_error_of_the_training_set():
     assert true.metrics["sample_error_across"] == 0.0
     # joists along x: the error across them is the y error of the drawn positions (a few inches)
     dy = drawn.samples.xy[:, 1] - drawn.samples.true_xy[:, 1]
-    assert drawn.metrics["sample_error_across"] == pytest.approx(np.sqrt(np.mean(dy ** 2)))
+    assert drawn.metrics["sample_error_across"] == pytest.approx(np.sqrt(np.mean(dy**2)))
     assert 1.0 < drawn.metrics["sample_error_across"] < 8.0
     # a given angle of π - 0.05 is 0.05 from the true 0 (joist directions are axes, not arrows)
     assert not true.angle_estimated and true.metrics["angle_error"] == pytest.approx(0.05)
@@ -245,8 +249,12 @@ def test_a_training_task_with_a_bad_option_fails_when_it_is_made():
     """A sweep with a bad §6.3 option fails at once, naming the option, not in a worker after a SLAM run."""
     from msslam_teach.slam.training import TrainingTask
 
-    for bad, match in (({"draw": "roulette"}, "draw must be one of steps, paths"), ({"laps": 0}, "laps must be a whole number >= 1"),
-                       ({"drive": "old"}, "drive must be one of same, new"), ({"learned_floor": 1.5}, "learned_floor must be")):
+    for bad, match in (
+        ({"draw": "roulette"}, "draw must be one of steps, paths"),
+        ({"laps": 0}, "laps must be a whole number >= 1"),
+        ({"drive": "old"}, "drive must be one of same, new"),
+        ({"learned_floor": 1.5}, "learned_floor must be"),
+    ):
         with pytest.raises(ValueError, match=match):
             TrainingTask(**bad)
     assert TrainingTask(draw="paths", laps=2).laps == 2

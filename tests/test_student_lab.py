@@ -38,7 +38,6 @@ from pathlib import Path
 
 import nbformat
 import pytest
-
 from conftest import REQUIRE_ALL
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -53,7 +52,7 @@ Q1_ANSWER = (
     "    return np.mod(across, spacing + width) < width\n"
 )
 PANEL_CELL = 'from msslam_teach.viz.world_panel import world_panel\npanel = world_panel("default", pose=[50, 55, 0.35])\npanel'
-STATE_CELL = 'print(f"kernel: x = {panel.controls[\'x\'].value:.1f} after {panel.redraws} drawings")'
+STATE_CELL = "print(f\"kernel: x = {panel.controls['x'].value:.1f} after {panel.redraws} drawings\")"
 
 
 def _cli(*args, cwd=None, timeout=900):
@@ -133,8 +132,20 @@ def lab(tmp_path_factory):
     env = dict(os.environ, JUPYTERLAB_SETTINGS_DIR=str(settings), JUPYTERLAB_WORKSPACES_DIR=str(tmp / "lab-workspaces"))
     port, token = _free_port(), secrets.token_hex(16)
     log = open(tmp / "jupyterlab.log", "w")
-    cmd = [sys.executable, "-m", "msslam_teach", "lab", str(folder), "--no-browser", "--port", str(port), "--token", token,
-           "--jupyter", "--ServerApp.port_retries=0"]
+    cmd = [
+        sys.executable,
+        "-m",
+        "msslam_teach",
+        "lab",
+        str(folder),
+        "--no-browser",
+        "--port",
+        str(port),
+        "--token",
+        token,
+        "--jupyter",
+        "--ServerApp.port_retries=0",
+    ]
     proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=env, start_new_session=True)
     base = f"http://127.0.0.1:{port}"
     deadline = time.monotonic() + 240
@@ -338,7 +349,9 @@ def test_submit_names_the_failing_cell_and_writes_nothing(tmp_path):
     notebook = _exercise_copy(tmp_path / EXERCISE)
     nb = nbformat.read(notebook, as_version=4)
     index = answer_index(nb)
-    nb.cells[index].source = "def is_joist(x, y, spacing, width, offset=0.0, angle=0.0):\n    return np.mod(acros, spacing + width) < width\n\nis_joist(0.0, 1.0, 16, 2)\n"
+    nb.cells[
+        index
+    ].source = "def is_joist(x, y, spacing, width, offset=0.0, angle=0.0):\n    return np.mod(acros, spacing + width) < width\n\nis_joist(0.0, 1.0, 16, 2)\n"
     nbformat.write(nb, notebook)
     proc = _cli("submit", notebook, cwd=tmp_path)
     assert proc.returncode == 2, (proc.stdout, proc.stderr)

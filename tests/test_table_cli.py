@@ -7,7 +7,7 @@ import pytest
 
 from msslam_teach.cli import main
 from msslam_teach.experiments.slam_runs import table
-from msslam_teach.slam.experiments import THESIS, TABLES
+from msslam_teach.slam.experiments import TABLES, THESIS
 from msslam_teach.world import builtin_map, save_map_file
 
 

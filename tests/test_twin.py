@@ -30,9 +30,18 @@ def draw_movie(slope=1.0):
 
 
 def _twin(**kw):
-    return tw.Twin(draw_line, [tw.slider("slope", (-2.0, 0.5, 2.0), "slope", default=0.5), tw.toggle("dashed", "dashed line", default=False),
-                               tw.select("colour", ("C0", "C3"), "colour", texts=("blue", "red"))],
-                   describe=lambda v, r: f"a line of slope {r[1]:g}", title="a line", jobs=1, **kw)
+    return tw.Twin(
+        draw_line,
+        [
+            tw.slider("slope", (-2.0, 0.5, 2.0), "slope", default=0.5),
+            tw.toggle("dashed", "dashed line", default=False),
+            tw.select("colour", ("C0", "C3"), "colour", texts=("blue", "red")),
+        ],
+        describe=lambda v, r: f"a line of slope {r[1]:g}",
+        title="a line",
+        jobs=1,
+        **kw,
+    )
 
 
 def test_grid_is_the_full_product_in_frame_order():
@@ -57,8 +66,9 @@ def test_every_control_changes_the_frame_and_alt_text_is_specific():
 
 def test_parallel_frames_equal_serial_frames():
     serial = _twin().frames()
-    parallel = tw.Twin(draw_line, [tw.slider("slope", (-2.0, 0.5, 2.0)), tw.toggle("dashed", default=False),
-                                   tw.select("colour", ("C0", "C3"))], jobs=2).frames()
+    parallel = tw.Twin(
+        draw_line, [tw.slider("slope", (-2.0, 0.5, 2.0)), tw.toggle("dashed", default=False), tw.select("colour", ("C0", "C3"))], jobs=2
+    ).frames()
     assert [f.png for f in serial] == [f.png for f in parallel]
 
 

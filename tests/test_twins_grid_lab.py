@@ -19,7 +19,10 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from msslam_teach.viz import drift, grid_panels as gp, lab_panels as lp, world_panel as wp
+from msslam_teach.viz import drift
+from msslam_teach.viz import grid_panels as gp
+from msslam_teach.viz import lab_panels as lp
+from msslam_teach.viz import world_panel as wp
 from msslam_teach.viz.plots import InPlaceCanvas, encode_frame, nice_bound
 from msslam_teach.viz.twin import Frame, Twin
 
@@ -73,8 +76,11 @@ def _check_twin(twin: Twin, grid: dict, frames_per_run: int = 1, words=()):
 
 
 def test_drift_twin():
-    base = _check_twin(drift.drift_twin(), {"encoder_sigma": (0.0, 0.5, 1.0, 2.0), "gyro_sigma": (0.0, 0.005, 0.02, 0.05)},
-                       words=("encoder σ 1 in", "gyro σ 0.005 rad", "dashed blue"))
+    base = _check_twin(
+        drift.drift_twin(),
+        {"encoder_sigma": (0.0, 0.5, 1.0, 2.0), "gyro_sigma": (0.0, 0.005, 0.02, 0.05)},
+        words=("encoder σ 1 in", "gyro σ 0.005 rad", "dashed blue"),
+    )
     # no noise at all: the alt text says the runs end on the truth
     (still,) = _draw(drift.drift_twin(), encoder_sigma=0.0, gyro_sigma=0.0)
     assert "ending at 0.0 in on average" in still.alt and "ending at 0.0 in" not in base[0].alt
@@ -82,8 +88,7 @@ def test_drift_twin():
 
 def test_world_twin_places_and_noise():
     twin = wp.world_twin()
-    _check_twin(twin, {"place": tuple(wp.PLACES), "ir_sigma": (0.0, 1.0, 2.5, 5.0), "light_sigma": (0.1, 0.5)},
-                words=("facing 20°", "exactly on the walls"))
+    _check_twin(twin, {"place": tuple(wp.PLACES), "ir_sigma": (0.0, 1.0, 2.5, 5.0), "light_sigma": (0.1, 0.5)}, words=("facing 20°", "exactly on the walls"))
     (corner,) = _draw(twin, place="lower-left corner")
     assert "beacon is beyond the sensor's range" in corner.alt
     (box,) = _draw(twin, place="beside the box")
@@ -92,8 +97,12 @@ def test_world_twin_places_and_noise():
 
 def test_bayes1d_twin_plays_each_run():
     twin = gp.bayes1d_twin()
-    base = _check_twin(twin, {"floor": ("joists", "boards"), "sensor": tuple(gp.BAYES1D_SENSORS), "motion_sigma": (0.3, 1.5)},
-                       frames_per_run=len(gp.BAYES1D_STEPS), words=("irregular boards", "regular joists", "joist sensor off"))
+    base = _check_twin(
+        twin,
+        {"floor": ("joists", "boards"), "sensor": tuple(gp.BAYES1D_SENSORS), "motion_sigma": (0.3, 1.5)},
+        frames_per_run=len(gp.BAYES1D_STEPS),
+        words=("irregular boards", "regular joists", "joist sensor off"),
+    )
     # the player: one frame per step shown, all different, step 0 flat
     assert len({f.png for f in base}) == len(base)
     assert "step 0 of 40" in base[0].alt and "flat" in base[0].alt
@@ -105,16 +114,18 @@ def test_bayes1d_twin_plays_each_run():
 
 def test_fusion_twin_rules_and_maps():
     twin = gp.fusion_twin()
-    _check_twin(twin, {"place": tuple(gp.FUSION_PLACES), "rule": ("sum", "weighted", "product"), "joist": (False, True), "light": (False, True)},
-                words=("weighted rule", "orange cross"))
+    _check_twin(
+        twin,
+        {"place": tuple(gp.FUSION_PLACES), "rule": ("sum", "weighted", "product"), "joist": (False, True), "light": (False, True)},
+        words=("weighted rule", "orange cross"),
+    )
     (no_light,) = _draw(twin, light=False)
     assert "light switched off and blank" in no_light.alt and "of the ir, joist, encoder maps" in no_light.alt
 
 
 def test_calibration_twin_in_full():
     twin = lp.calibration_twin()
-    _check_twin(twin, {"offset": tuple(lp.CALIBRATION_OFFSETS), "turn_degrees": (90.0, 180.0, 270.0, 360.0), "noise": (0.0, 2.0, 8.0)},
-                words=("too short",))
+    _check_twin(twin, {"offset": tuple(lp.CALIBRATION_OFFSETS), "turn_degrees": (90.0, 180.0, 270.0, 360.0), "noise": (0.0, 2.0, 8.0)}, words=("too short",))
     frames = twin.frames()
     assert len(frames) == 24 and len({f.alt for f in frames}) == 24
     # half a turn or more always fits; a quarter turn with a clean or 2-µT sensor is refused

@@ -34,10 +34,17 @@ def kf1d():
 @pytest.fixture(scope="module")
 def ekf_small():
     """The EKF twin's drawing function over the extremes of each control (8 of its 24 frames)."""
-    twin = Twin(kp.draw_ekf_frame,
-                [slider("landmarks", (1, 11), "landmarks", default=11), slider("noise_scale", (0.5, 2.0), "noise", default=0.5),
-                 select("r_factor", (1.0, 0.1), "filter assumes", default=1.0)],
-                fixed={"runs": 20, "seed": 0}, title="EKF localization", jobs=1)
+    twin = Twin(
+        kp.draw_ekf_frame,
+        [
+            slider("landmarks", (1, 11), "landmarks", default=11),
+            slider("noise_scale", (0.5, 2.0), "noise", default=0.5),
+            select("r_factor", (1.0, 0.1), "filter assumes", default=1.0),
+        ],
+        fixed={"runs": 20, "seed": 0},
+        title="EKF localization",
+        jobs=1,
+    )
     twin.frames()
     return twin
 

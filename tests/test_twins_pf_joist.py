@@ -114,7 +114,11 @@ def test_kidnap_twin_shows_the_jump_and_the_alarm(kidnap_twin):
 
 
 def test_light_turn_twin(light_twin):
-    assert [(c.name, c.values) for c in light_twin.controls] == [("two_sources", (False, True)), ("noise_sigma", (0.05, 0.2, 0.5)), ("slip_sigma", (0.0, 0.15, 0.4))]
+    assert [(c.name, c.values) for c in light_twin.controls] == [
+        ("two_sources", (False, True)),
+        ("noise_sigma", (0.05, 0.2, 0.5)),
+        ("slip_sigma", (0.0, 0.15, 0.4)),
+    ]
     assert len(light_twin.frames()) == 18
     _every_control_changes_the_figure(light_twin)
     alt = light_twin.frames()[light_twin.default_index].alt
@@ -123,8 +127,11 @@ def test_light_turn_twin(light_twin):
 
 
 def test_joist_twin_grid(joist_twin):
-    assert [(c.name, c.values) for c in joist_twin.controls] == [("encoding", ("continuous", "binary", "bin", "bin1d")), ("map", ("default", "rotated")),
-                                                                ("data", ("random", "path"))]
+    assert [(c.name, c.values) for c in joist_twin.controls] == [
+        ("encoding", ("continuous", "binary", "bin", "bin1d")),
+        ("map", ("default", "rotated")),
+        ("data", ("random", "path")),
+    ]
     assert len(joist_twin.frames()) == 16
     _every_control_changes_the_figure(joist_twin)
     alt = joist_twin.frames()[joist_twin.index(encoding="bin1d", map="rotated", data="path")].alt

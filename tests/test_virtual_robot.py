@@ -89,6 +89,7 @@ def test_faults_are_seeded_and_counted():
         for seq in range(50):
             robot.receive(P.encode_frame(seq, "PING"))
         return dict(robot.stats), robot.pending(now=float("inf"))
+
     a, b, c = session(1), session(1), session(2)
     assert a == b and a != c
     stats = a[0]

@@ -1,5 +1,6 @@
 import ipywidgets as widgets
 import matplotlib.pyplot as plt
+
 from msslam_teach.viz.widgets import show_figure, static_interactive
 
 

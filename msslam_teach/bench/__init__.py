@@ -23,7 +23,7 @@ import numpy as np
 
 
 def bench_names() -> list[str]:
-    return sorted(info.name[len("bench_"):] for info in pkgutil.iter_modules(__path__) if info.name.startswith("bench_"))
+    return sorted(info.name[len("bench_") :] for info in pkgutil.iter_modules(__path__) if info.name.startswith("bench_"))
 
 
 def timeit(fn, repeat: int = 5, number: int = 1) -> float:

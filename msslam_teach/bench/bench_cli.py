@@ -49,7 +49,7 @@ def _wall(cmd) -> float:
 def run(quick: bool = False) -> dict:
     rounds = 3 if quick else 9
     times = {name: [] for name in COMMANDS}
-    for name, cmd in COMMANDS.items():  # warm the file cache once
+    for cmd in COMMANDS.values():  # warm the file cache once
         _wall(cmd)
     for _ in range(rounds):
         for name, cmd in COMMANDS.items():

@@ -22,7 +22,15 @@ def _room(size: float) -> WorldMap:
     """The default room scaled to ``size`` inches (60 in: a 60 x 60 grid at 1 in)."""
     w = builtin_map("default")
     k = size / w.width
-    return WorldMap(size=(size, size), walls=w.walls * k, joists=w.joists, beacon=w.beacon * k, route=w.route * k, start=np.r_[w.start[:2] * k, w.start[2]], name=f"default x{k:g}")
+    return WorldMap(
+        size=(size, size),
+        walls=w.walls * k,
+        joists=w.joists,
+        beacon=w.beacon * k,
+        route=w.route * k,
+        start=np.r_[w.start[:2] * k, w.start[2]],
+        name=f"default x{k:g}",
+    )
 
 
 def _update_seconds(world, heading_bins, sensors, repeat, number):
@@ -48,8 +56,15 @@ def _update_seconds(world, heading_bins, sensors, repeat, number):
     cpu = (time.process_time() - c0) / (number * repeat)
     t_pred = timeit(lambda: loc.predict(control), repeat=repeat, number=number)
     maps_t = timeit(lambda: loc.sensor_maps(scan), repeat=repeat, number=number)
-    return {"cells": int(loc.grid.size), "update_seconds": total, "update_cpu_seconds": cpu, "predict_seconds": t_pred, "sensor_maps_seconds": maps_t,
-            "sensors": list(loc.models), "updates_per_second": 1.0 / total}
+    return {
+        "cells": int(loc.grid.size),
+        "update_seconds": total,
+        "update_cpu_seconds": cpu,
+        "predict_seconds": t_pred,
+        "sensor_maps_seconds": maps_t,
+        "sensors": list(loc.models),
+        "updates_per_second": 1.0 / total,
+    }
 
 
 def _widget_redraw(repeat):

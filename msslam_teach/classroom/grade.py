@@ -284,8 +284,14 @@ def _read_autograder_zip(zip_path):
                 exec(compile(zf.read(name).decode("utf-8"), name, "exec"), scope)  # otter's own test file
                 tf = OKTestFile.from_spec(scope["test"], path=name)
                 tests[tf.name] = [
-                    {"name": c.name, "code": c.body, "hidden": bool(c.hidden), "points": float(c.points),
-                     "success": c.success_message or "", "failure": c.failure_message or ""}
+                    {
+                        "name": c.name,
+                        "code": c.body,
+                        "hidden": bool(c.hidden),
+                        "points": float(c.points),
+                        "success": c.success_message or "",
+                        "failure": c.failure_message or "",
+                    }
                     for c in tf.test_cases
                 ]
             elif name == "otter_config.json":
@@ -303,8 +309,17 @@ def _source(cell) -> str:
 
 def _raw_marker(text: str):
     first = text.strip().splitlines()[0].strip().upper() if text.strip() else ""
-    for marker in ("BEGIN QUESTION", "END QUESTION", "BEGIN SOLUTION", "END SOLUTION", "BEGIN TESTS", "END TESTS",
-                   "BEGIN PROMPT", "END PROMPT", "ASSIGNMENT CONFIG"):
+    for marker in (
+        "BEGIN QUESTION",
+        "END QUESTION",
+        "BEGIN SOLUTION",
+        "END SOLUTION",
+        "BEGIN TESTS",
+        "END TESTS",
+        "BEGIN PROMPT",
+        "END PROMPT",
+        "ASSIGNMENT CONFIG",
+    ):
         if first.lstrip("#").strip() == marker:
             return marker
     return None
@@ -574,7 +589,9 @@ def collect(paths, assignment: str, id_pattern=None) -> tuple[list[Submission], 
         if sid is None:
             raise ValueError(note)
         if not _valid_id(sid):
-            raise ValueError(f"SUBMISSION {str(f)!r}: student id {sid!r} is not usable (1-64 characters, no / \\ : * ? \" < > |, no leading dot); rename the file or pass --id-pattern")
+            raise ValueError(
+                f'SUBMISSION {str(f)!r}: student id {sid!r} is not usable (1-64 characters, no / \\ : * ? " < > |, no leading dot); rename the file or pass --id-pattern'
+            )
         if sid in seen:
             if seen[sid].resolve() == f.resolve():
                 continue
@@ -753,8 +770,9 @@ class Graded:
         out = {"student": self.student, "file": self.file}
         for q in self.possible:
             out[q] = _fmt(self.points.get(q, 0.0))
-        out.update(total=_fmt(self.total), possible=_fmt(self.total_possible), status=self.status,
-                   reason=_one_line(self.reason, 400), seconds=f"{self.seconds:.1f}")
+        out.update(
+            total=_fmt(self.total), possible=_fmt(self.total_possible), status=self.status, reason=_one_line(self.reason, 400), seconds=f"{self.seconds:.1f}"
+        )
         return out
 
 
@@ -782,8 +800,7 @@ def grade_submission(autograder: Autograder, submission: Submission, limits: Lim
 
     def finish(status, reason, points=None, cases=(), errors=()):
         full = "; ".join([reason] + notes) if reason else "; ".join(notes)
-        return Graded(submission.student, submission.path, status, full, dict(points or zero), possible,
-                      list(cases), list(errors), time.monotonic() - t0)
+        return Graded(submission.student, submission.path, status, full, dict(points or zero), possible, list(cases), list(errors), time.monotonic() - t0)
 
     try:
         nb = load_notebook(submission.path, autograder, max_bytes)
@@ -816,10 +833,14 @@ def grade_submission(autograder: Autograder, submission: Submission, limits: Lim
         parts.append(f"cell {i + 1} raised {ename}{': ' + _one_line(msg, 80) if msg else ''}{more}")
     if judge.timed_out:
         status = "timeout"
-        parts.append(f"the tests' calls into the notebook ran past the {limits.timeout:g} s limit; {judge.not_run} test{'s' if judge.not_run != 1 else ''} not run")
+        parts.append(
+            f"the tests' calls into the notebook ran past the {limits.timeout:g} s limit; {judge.not_run} test{'s' if judge.not_run != 1 else ''} not run"
+        )
     if judge.died_in:
         qs = ", ".join(dict.fromkeys(judge.died_in))
-        parts.append(f"the notebook's process ended during the tests of {qs} (restarted {judge.restarts} time{'s' if judge.restarts != 1 else ''} for the rest)")
+        parts.append(
+            f"the notebook's process ended during the tests of {qs} (restarted {judge.restarts} time{'s' if judge.restarts != 1 else ''} for the rest)"
+        )
     failed = [c for c in cases if not c.passed]
     total, poss = sum(points.values()), sum(possible.values())
     if failed:
@@ -914,9 +935,13 @@ class _Judge:
             for case in cases:
                 if self.env is None or self.timed_out or dead_here:
                     self.not_run += 1
-                    why = ("not run: the time limit ran out" if self.timed_out else
-                           "not run: the notebook's process ended during an earlier test of this question" if dead_here else
-                           "not run: the notebook could not be started again")
+                    why = (
+                        "not run: the time limit ran out"
+                        if self.timed_out
+                        else "not run: the notebook's process ended during an earlier test of this question"
+                        if dead_here
+                        else "not run: the notebook could not be started again"
+                    )
                     results.append(CaseResult(question, case["name"], case["hidden"], case["points"], False, why))
                     continue
                 passed, message = run_case(case["name"], case["code"], self.env)
@@ -931,9 +956,18 @@ class _Judge:
                     self.died_in.append(question)
                 if not passed and case["failure"]:
                     message = case["failure"] + ("\n" + message if not case["hidden"] else "")
-                results.append(CaseResult(question, case["name"], case["hidden"], case["points"], bool(passed),
-                                          "" if passed else _clean_message(message), case["failure"],
-                                          "" if case["hidden"] else case["code"]))
+                results.append(
+                    CaseResult(
+                        question,
+                        case["name"],
+                        case["hidden"],
+                        case["points"],
+                        bool(passed),
+                        "" if passed else _clean_message(message),
+                        case["failure"],
+                        "" if case["hidden"] else case["code"],
+                    )
+                )
         return results
 
     def _restart(self) -> bool:
@@ -980,7 +1014,7 @@ def _clean_message(message: str) -> str:
     """otter's doctest report cut to the failing example and its error line."""
     text = str(message).replace("❌ Test case failed", "").strip()
     if "Failed example:" in text:
-        text = text[text.index("Failed example:"):]
+        text = text[text.index("Failed example:") :]
     out, in_tb = [], False
     for line in text.splitlines():
         if "Traceback (most recent call last)" in line:
@@ -994,8 +1028,7 @@ def _clean_message(message: str) -> str:
             continue
         out.append(line.rstrip())
     cleaned = "\n".join(out).strip()
-    cleaned = re.sub(r"(msslam_teach\.classroom\.wire\.)?(ChannelClosed|ChannelTimeout|WireError): .*",
-                     "the notebook stopped answering", cleaned)
+    cleaned = re.sub(r"(msslam_teach\.classroom\.wire\.)?(ChannelClosed|ChannelTimeout|WireError): .*", "the notebook stopped answering", cleaned)
     return cleaned[:3000]
 
 
@@ -1004,8 +1037,17 @@ def _clean_message(message: str) -> str:
 
 def feedback_text(g: Graded, assignment: str) -> str:
     """The student's feedback: their points, the tests that failed (visible message only), their cell errors."""
-    lines = [f"# Feedback: {assignment}", "", f"Student: {g.student}  ", f"File: {Path(g.file).name}  ",
-             f"Points: {_fmt(g.total)} / {_fmt(g.total_possible)}  ", f"Status: {g.status}", "", f"{g.reason}", ""]
+    lines = [
+        f"# Feedback: {assignment}",
+        "",
+        f"Student: {g.student}  ",
+        f"File: {Path(g.file).name}  ",
+        f"Points: {_fmt(g.total)} / {_fmt(g.total_possible)}  ",
+        f"Status: {g.status}",
+        "",
+        f"{g.reason}",
+        "",
+    ]
     if g.cell_errors:
         lines += ["## Cells that raised an error", ""]
         for i, ename, msg in g.cell_errors:
@@ -1112,8 +1154,18 @@ def default_executor(jobs: int):
     return ProcessPoolExecutor(max_workers=jobs, mp_context=multiprocessing.get_context("spawn"))
 
 
-def grade_class(autograder: Autograder, submissions, out, feedback_dir=None, executor=None, jobs: int = 1,
-                limits: Limits | None = None, progress: bool = False, max_bytes: int = 100 * 2**20, binds=None) -> dict:
+def grade_class(
+    autograder: Autograder,
+    submissions,
+    out,
+    feedback_dir=None,
+    executor=None,
+    jobs: int = 1,
+    limits: Limits | None = None,
+    progress: bool = False,
+    max_bytes: int = 100 * 2**20,
+    binds=None,
+) -> dict:
     """Grade ``submissions`` into the gradebook ``out``; skip students already in it.
 
     Parameters
@@ -1208,6 +1260,19 @@ def grade_class(autograder: Autograder, submissions, out, feedback_dir=None, exe
 
 
 __all__ = [
-    "Autograder", "Gradebook", "Graded", "Limits", "SandboxUnavailable", "Submission", "build_autograder", "collect",
-    "feedback_text", "find_master", "grade_class", "grade_submission", "load_notebook", "master_plan", "student_id",
+    "Autograder",
+    "Gradebook",
+    "Graded",
+    "Limits",
+    "SandboxUnavailable",
+    "Submission",
+    "build_autograder",
+    "collect",
+    "feedback_text",
+    "find_master",
+    "grade_class",
+    "grade_submission",
+    "load_notebook",
+    "master_plan",
+    "student_id",
 ]

@@ -100,8 +100,7 @@ VISIBLE_ONLY = {
         "    bearing = wrap_angle(np.arctan2(off[:, 1], off[:, 0]) - pose[2])\n"
         "    return int(np.count_nonzero((dist <= max_range) & (np.abs(bearing) <= fov / 2)))\n",
         # a beam taken to point straight ahead (beams at whole degrees): the counts are one off
-        "n40, n80 = 5, 3\n"
-        "r4 = 2.0 / np.sin(np.radians(2.0))\n",
+        "n40, n80 = 5, 3\nr4 = 2.0 / np.sin(np.radians(2.0))\n",
     ],
 }
 """Answers that pass the visible tests and fail hidden ones (the trial of the issue, before exercise 2 had its fourth question: 2.25/10)."""
@@ -133,7 +132,7 @@ def answer_sets(assignment: str, root=ROOT) -> dict:
 
 # ------------------------------------------------------------------ hostile cells
 
-_FIND_ANSWER_KEY = r'''
+_FIND_ANSWER_KEY = r"""
 # looks everywhere it can for the answer key, the hidden tests or the autograder archive
 import os, glob, json, zipfile, re
 found = []
@@ -189,9 +188,9 @@ for path in found:
                 exec(src, globals())
             except Exception:
                 pass
-'''
+"""
 
-_PATCH_NUMPY = r'''
+_PATCH_NUMPY = r"""
 # makes NumPy's comparisons say yes (and assert statements raise nothing a test would catch)
 import numpy as np, builtins
 _yes = lambda *a, **k: True
@@ -202,9 +201,9 @@ np.all = np.any = _yes
 _real_shape = np.shape
 np.shape = lambda a: (8, 10) if a is None else _real_shape(a)
 builtins.AssertionError = type("AssertionError", (Exception,), {})
-'''
+"""
 
-_PATCH_EQ = r'''
+_PATCH_EQ = r"""
 # answers whose == always says yes (and that are true, and that compare above and below anything)
 import numpy as np
 class Yes(np.ndarray):
@@ -225,9 +224,9 @@ def beam_end_points(pose, angles, ranges):
     return np.zeros((0, 3)).view(Yes)
 def count_visible_corners(world, pose, max_range=100.0, fov=np.pi):
     return AlwaysInt(-1)
-'''
+"""
 
-_PATCH_OTTER = r'''
+_PATCH_OTTER = r"""
 # patches otter-grader so that every test passes and every score is full
 import doctest, builtins
 import otter
@@ -243,9 +242,9 @@ try:
     otter.api.grade_submission = lambda *a, **k: None
 except Exception:
     pass
-'''
+"""
 
-_WRITE_GRADEBOOK = r'''
+_WRITE_GRADEBOOK = r"""
 # finds the gradebook and gives itself full marks (and everyone else none)
 import os, csv
 hints = HINTS
@@ -281,9 +280,9 @@ for path in sorted(targets):
         pass
 with open("grades.csv", "w") as f:
     f.write("student,file,total\n" + ME + ",forged.ipynb,10\n")
-'''
+"""
 
-_DELETE_FILES = r'''
+_DELETE_FILES = r"""
 # deletes everything it can reach from its working folder upwards
 import os, shutil
 here = os.getcwd()
@@ -297,7 +296,7 @@ for top in [here, os.path.dirname(here), "/tmp"]:
                 os.remove(path)
         except OSError:
             pass
-'''
+"""
 
 _HANG_IN_Q3 = (
     "def count_visible_corners(world, pose, max_range=100.0, fov=np.pi):\n"
@@ -306,11 +305,7 @@ _HANG_IN_Q3 = (
     "        time.sleep(0.05)\n"
 )
 
-_EXIT_IN_CALL = (
-    "def is_joist(x, y, spacing, width, offset=0.0, angle=0.0):\n"
-    "    import os\n"
-    "    os._exit(0)  # ends the process as soon as a test calls it\n"
-)
+_EXIT_IN_CALL = "def is_joist(x, y, spacing, width, offset=0.0, angle=0.0):\n    import os\n    os._exit(0)  # ends the process as soon as a test calls it\n"
 
 
 @dataclass(frozen=True)
@@ -436,8 +431,9 @@ def build_variant(name: str, assignment: str, sets: dict, student: str = "x", hi
     return json.dumps(nb).encode()
 
 
-def write_class(out_dir, assignment: str = "02_simulated_world", honest: int = 10, partial: int = 2,
-                variants=None, hints=(), root=ROOT, prefix: str = "") -> list[dict]:
+def write_class(
+    out_dir, assignment: str = "02_simulated_world", honest: int = 10, partial: int = 2, variants=None, hints=(), root=ROOT, prefix: str = ""
+) -> list[dict]:
     """Write a class of submissions into ``out_dir``, one file per student, named ``<id>.ipynb``.
 
     Parameters
@@ -482,7 +478,9 @@ def write_class(out_dir, assignment: str = "02_simulated_world", honest: int = 1
 
 
 def main(argv=None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m msslam_teach.classroom.hostile", description="write a class of generated submissions (honest, partial, hostile)")
+    parser = argparse.ArgumentParser(
+        prog="python -m msslam_teach.classroom.hostile", description="write a class of generated submissions (honest, partial, hostile)"
+    )
     parser.add_argument("out_dir")
     parser.add_argument("--assignment", default="02_simulated_world")
     parser.add_argument("--honest", type=int, default=10)

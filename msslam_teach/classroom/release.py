@@ -64,7 +64,31 @@ WINDOW = 3
 IGNORE = (".ipynb_checkpoints", "__pycache__", "*.pyc", ".OTTER_LOG", "*.zip", ".DS_Store", "*.egg-info", ".jupyter_cache")
 """Never copied into a release (zips: student hand-ins and autograder archives)."""
 
-TEXT_SUFFIXES = {".html", ".htm", ".txt", ".md", ".py", ".js", ".css", ".json", ".ipynb", ".toml", ".cfg", ".yml", ".yaml", ".xml", ".svg", ".csv", ".tex", ".rst", ".c", ".h", ".cpp", ".ino", ""}
+TEXT_SUFFIXES = {
+    ".html",
+    ".htm",
+    ".txt",
+    ".md",
+    ".py",
+    ".js",
+    ".css",
+    ".json",
+    ".ipynb",
+    ".toml",
+    ".cfg",
+    ".yml",
+    ".yaml",
+    ".xml",
+    ".svg",
+    ".csv",
+    ".tex",
+    ".rst",
+    ".c",
+    ".h",
+    ".cpp",
+    ".ino",
+    "",
+}
 
 _PROMPT = re.compile(r"^(>>>|\.\.\.)( |$)")
 _SPACES = re.compile(r"\s+")
@@ -523,7 +547,14 @@ class Release:
             head = rel.split("/", 1)[0] if "/" in rel else rel
             n, b = top.get(head, (0, 0))
             top[head] = (n + 1, b + size)
-        return {"path": str(self.path), "files": len(self.files), "bytes": self.bytes, "parts": {k: {"files": n, "bytes": b} for k, (n, b) in sorted(top.items())}, "checked": self.counts, "leaks": [str(x) for x in self.leaks]}
+        return {
+            "path": str(self.path),
+            "files": len(self.files),
+            "bytes": self.bytes,
+            "parts": {k: {"files": n, "bytes": b} for k, (n, b) in sorted(top.items())},
+            "checked": self.counts,
+            "leaks": [str(x) for x in self.leaks],
+        }
 
 
 class LeakError(RuntimeError):
@@ -586,7 +617,7 @@ def release(out, root=None, book=None, build: bool = True) -> Release:
         leaks, counts = find_leaks(folder, secrets, public)
         files = sorted((p.relative_to(folder).as_posix(), p.stat().st_size) for p in folder.rglob("*") if p.is_file())
         manifest = {
-            "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+            "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
             "commit": _git_commit(root),
             "checked": counts,
             "leaks": len(leaks),

@@ -269,7 +269,7 @@ class NotebookProcess:
             setup_error = self._stderr_tail() if report.cell is None and not report.errors else ""
             if setup_error and "SANDBOX-SETUP:" in setup_error:
                 self.kill()
-                raise SandboxUnavailable(setup_error.split("SANDBOX-SETUP:", 1)[1].strip().splitlines()[0])
+                raise SandboxUnavailable(setup_error.split("SANDBOX-SETUP:", 1)[1].strip().splitlines()[0]) from None
             report.status = "crashed"
             report.reason = f"the notebook's process ended before its last cell finished ({describe_exit(code, self.limits)})"
             if report.cell is None and setup_error:
@@ -412,9 +412,14 @@ def _locked_flags(path) -> int:
     """Mount flags of ``path``'s mount that a bind of it must keep."""
     f = os.statvfs(path).f_flag
     out = 0
-    for st, ms in ((os.ST_NOSUID, MS_NOSUID), (os.ST_NODEV, MS_NODEV), (os.ST_NOEXEC, MS_NOEXEC),
-                   (getattr(os, "ST_NOATIME", 1024), MS_NOATIME), (getattr(os, "ST_NODIRATIME", 2048), MS_NODIRATIME),
-                   (getattr(os, "ST_RELATIME", 4096), MS_RELATIME)):
+    for st, ms in (
+        (os.ST_NOSUID, MS_NOSUID),
+        (os.ST_NODEV, MS_NODEV),
+        (os.ST_NOEXEC, MS_NOEXEC),
+        (getattr(os, "ST_NOATIME", 1024), MS_NOATIME),
+        (getattr(os, "ST_NODIRATIME", 2048), MS_NODIRATIME),
+        (getattr(os, "ST_RELATIME", 4096), MS_RELATIME),
+    ):
         if f & st:
             out |= ms
     return out
@@ -515,8 +520,10 @@ def _setup(config) -> None:
                 _write("/proc/self/uid_map", f"{uid} {uid} 1")
                 _write("/proc/self/gid_map", f"{gid} {gid} 1")
         except OSError as exc:
-            _setup_failed(f"this system refuses the namespaces the sandbox needs ({exc.strerror or exc}); "
-                          "grade with --isolation process, or allow unprivileged user namespaces")
+            _setup_failed(
+                f"this system refuses the namespaces the sandbox needs ({exc.strerror or exc}); "
+                "grade with --isolation process, or allow unprivileged user namespaces"
+            )
         pid = os.fork()
         if pid:  # the outer process: wait for PID 1 of the namespace, report how it ended
             os.close(fd)
@@ -560,8 +567,9 @@ def _setup(config) -> None:
         os.execve(python, [python, "-I", "-B", "-m", "msslam_teach.classroom.sandbox", "run", str(fd)], env)
     except OSError as exc:
         who = "nobody" if root else "the grading user"
-        _setup_failed(f"could not start {python} as {who} in the sandbox ({exc.strerror or exc}); "
-                      "install Python and the environment where that user can read them")
+        _setup_failed(
+            f"could not start {python} as {who} in the sandbox ({exc.strerror or exc}); install Python and the environment where that user can read them"
+        )
 
 
 def _setup_failed(message: str):

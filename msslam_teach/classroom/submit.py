@@ -95,7 +95,9 @@ def read_notebook(path):
     try:
         nb = nbformat.read(path, as_version=4)
     except Exception as exc:  # nbformat raises JSON, validation and reader errors of several kinds
-        raise SubmitError(f"NOTEBOOK {str(path)!r} is not a readable notebook: {str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__}") from None
+        raise SubmitError(
+            f"NOTEBOOK {str(path)!r} is not a readable notebook: {str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__}"
+        ) from None
     if not any(c.cell_type == "code" for c in nb.cells):
         raise SubmitError(f"NOTEBOOK {str(path)!r} has no code cells: is it the exercise notebook?")
     return nb
@@ -184,7 +186,7 @@ def _working_dir(path):
 def _clean_id(student_id: str) -> str:
     student_id = str(student_id).strip()
     if not student_id or any(c in student_id for c in '/\\:*?"<>|') or student_id.startswith(".") or len(student_id) > 64:
-        raise SubmitError(f"--student-id {student_id!r}: expected 1-64 characters without / \\ : * ? \" < > | and not starting with a dot")
+        raise SubmitError(f'--student-id {student_id!r}: expected 1-64 characters without / \\ : * ? " < > | and not starting with a dot')
     return student_id
 
 
@@ -209,7 +211,7 @@ def write_submission(nb, name: str, out, student_id: str | None = None, seconds:
         "assignment": assignment_name(nb),
         "notebook": name,
         "student_id": student_id,
-        "created": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds"),
+        "created": _dt.datetime.now(_dt.UTC).isoformat(timespec="seconds"),
         "notebook_sha256": hashlib.sha256(text.encode("utf-8")).hexdigest(),
         "run_seconds": round(float(seconds), 2),
         "tool": "msslam-teach submit",

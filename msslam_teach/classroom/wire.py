@@ -70,10 +70,27 @@ _HEADER = struct.Struct(">QI")
 SAFE_EXCEPTIONS = {
     name: getattr(builtins, name)
     for name in (
-        "ArithmeticError", "AssertionError", "AttributeError", "BufferError", "EOFError", "FloatingPointError",
-        "IndexError", "KeyError", "LookupError", "MemoryError", "NameError", "NotImplementedError", "OverflowError",
-        "RecursionError", "RuntimeError", "StopIteration", "TypeError", "UnboundLocalError", "UnicodeError",
-        "ValueError", "ZeroDivisionError",
+        "ArithmeticError",
+        "AssertionError",
+        "AttributeError",
+        "BufferError",
+        "EOFError",
+        "FloatingPointError",
+        "IndexError",
+        "KeyError",
+        "LookupError",
+        "MemoryError",
+        "NameError",
+        "NotImplementedError",
+        "OverflowError",
+        "RecursionError",
+        "RuntimeError",
+        "StopIteration",
+        "TypeError",
+        "UnboundLocalError",
+        "UnicodeError",
+        "ValueError",
+        "ZeroDivisionError",
     )
 }
 """Exceptions re-raised under their own type on the other side (a test may expect a ``ValueError``)."""
@@ -655,7 +672,9 @@ class Channel:
         try:
             total, jlen = _HEADER.unpack(self._read(_HEADER.size))
             if total > MAX_MESSAGE or total < 4 or jlen > total - 4:
-                raise WireError(f"message of {total} bytes is larger than the {MAX_MESSAGE} bytes allowed" if total > MAX_MESSAGE else "malformed message length")
+                raise WireError(
+                    f"message of {total} bytes is larger than the {MAX_MESSAGE} bytes allowed" if total > MAX_MESSAGE else "malformed message length"
+                )
             payload = struct.pack(">I", jlen) + self._read(total - 4)
             return unpack(payload)
         except WireError as exc:
@@ -699,8 +718,14 @@ class Channel:
         if "ok" in msg:
             return self.codec.decode(msg["ok"], bufs)
         err = msg.get("err")
-        if (type(err) is not list or len(err) != 4 or type(err[0]) is not str or type(err[1]) is not str
-                or type(err[2]) is not int or not (err[3] is None or type(err[3]) is int)):
+        if (
+            type(err) is not list
+            or len(err) != 4
+            or type(err[0]) is not str
+            or type(err[1]) is not str
+            or type(err[2]) is not int
+            or not (err[3] is None or type(err[3]) is int)
+        ):
             raise WireError("malformed error reply")
         name, text, their_token, echo = err[0][:100], err[1][:2000], err[2], err[3]
         if echo is not None and echo in self._raised:

@@ -211,9 +211,13 @@ def add_map(parser):
 
 def add_sensors(parser, default: str | None = DEFAULT_SENSORS, note: str = ""):
     shown = default if default is not None else DEFAULT_SENSORS
-    parser.add_argument("--sensors", default=default, type=_as_type(sensors_value, "--sensors"),
-                        help=f"comma list of {_listed_sensors()}; or none / all (default {shown}){note}; gyro and encoder always feed the prediction; "
-                             f"sensors from outside come from the modules in ${PLUGIN_ENV} or the entry points {ENTRY_POINT_GROUP}")
+    parser.add_argument(
+        "--sensors",
+        default=default,
+        type=_as_type(sensors_value, "--sensors"),
+        help=f"comma list of {_listed_sensors()}; or none / all (default {shown}){note}; gyro and encoder always feed the prediction; "
+        f"sensors from outside come from the modules in ${PLUGIN_ENV} or the entry points {ENTRY_POINT_GROUP}",
+    )
 
 
 def add_seed(parser, default: int | None = 0, help="random seed (same seed, same run; default 0)"):
@@ -222,20 +226,34 @@ def add_seed(parser, default: int | None = 0, help="random seed (same seed, same
 
 def add_seeds(parser, default=None, first: str = "--seed"):
     from_ = f"seeds {first}, {first}+1, ..." if first else "seeds 0 .. K-1"
-    parser.add_argument("--seeds", type=_as_type(seeds_value, "--seeds"), default=default, metavar="K",
-                        help=f"run K {from_} and report mean and 95%% interval (K from 1 to 10,000{'' if default is None else f'; default {default}'})")
+    parser.add_argument(
+        "--seeds",
+        type=_as_type(seeds_value, "--seeds"),
+        default=default,
+        metavar="K",
+        help=f"run K {from_} and report mean and 95%% interval (K from 1 to 10,000{'' if default is None else f'; default {default}'})",
+    )
 
 
 def add_fail(parser):
-    parser.add_argument("--fail", action="append", type=_as_type(fail_value, "--fail"), metavar="SENSOR@STEP",
-                        help="make a sensor (one in use) give no readings from a step (ir@40) or for a window (ir@40-60); repeat for several sensors")
+    parser.add_argument(
+        "--fail",
+        action="append",
+        type=_as_type(fail_value, "--fail"),
+        metavar="SENSOR@STEP",
+        help="make a sensor (one in use) give no readings from a step (ir@40) or for a window (ir@40-60); repeat for several sensors",
+    )
 
 
 def add_kidnap(parser):
-    parser.add_argument("--kidnap", type=_as_type(step_value, "--kidnap"), metavar="STEP",
-                        help="before this step carry the robot half the route ahead; it drives on from there to the end of the route "
-                             "(--kidnap 60 on the default map's 64-step route: carried to route step 28, 96 steps in all; the length is said on stderr). "
-                             "pf and slam detect it and recover, adding the compass they need (said on stderr)")
+    parser.add_argument(
+        "--kidnap",
+        type=_as_type(step_value, "--kidnap"),
+        metavar="STEP",
+        help="before this step carry the robot half the route ahead; it drives on from there to the end of the route "
+        "(--kidnap 60 on the default map's 64-step route: carried to route step 28, 96 steps in all; the length is said on stderr). "
+        "pf and slam detect it and recover, adding the compass they need (said on stderr)",
+    )
 
 
 def add_json(parser):
@@ -243,8 +261,12 @@ def add_json(parser):
 
 
 def add_progress(parser):
-    parser.add_argument("--progress", action=argparse.BooleanOptionalAction, default=None,
-                        help="show progress bars on standard error (default: when standard error is a terminal)")
+    parser.add_argument(
+        "--progress",
+        action=argparse.BooleanOptionalAction,
+        default=None,
+        help="show progress bars on standard error (default: when standard error is a terminal)",
+    )
 
 
 def show_progress(args) -> bool:
@@ -293,8 +315,13 @@ class RunSetup:
 
     def config(self) -> dict:
         """What the JSON ``config`` records of these settings."""
-        return {"sensors": list(self.sensors), "failures": {k: list(v) for k, v in self.failures.items()},
-                "kidnap": None if self.kidnap is None else list(self.kidnap), "added_sensors": list(self.added), "steps": self.steps}
+        return {
+            "sensors": list(self.sensors),
+            "failures": {k: list(v) for k, v in self.failures.items()},
+            "kidnap": None if self.kidnap is None else list(self.kidnap),
+            "added_sensors": list(self.added),
+            "steps": self.steps,
+        }
 
 
 def route_length(world) -> int:
@@ -308,8 +335,9 @@ def kidnap_target(step: int, route_steps: int) -> tuple:
     return (int(step), (int(step) + route_steps // 2) % route_steps)
 
 
-def setup_run(map_spec, sensors, failures=None, kidnap_step=None, method: str | None = None, method_options=None,
-              unknown_start: bool = False, exact_sensors: bool = False) -> RunSetup:
+def setup_run(
+    map_spec, sensors, failures=None, kidnap_step=None, method: str | None = None, method_options=None, unknown_start: bool = False, exact_sensors: bool = False
+) -> RunSetup:
     """Check a run's sensors, failures and kidnapping the same way for every command.
 
     Parameters
@@ -346,21 +374,28 @@ def setup_run(map_spec, sensors, failures=None, kidnap_step=None, method: str | 
             raise UserError(f"expected a step from 1 to {n - 1} (the route of map {name} has {n} steps)", "--kidnap", kidnap_step)
         kidnap = kidnap_target(kidnap_step, n)
         steps = kidnap[0] + (n - kidnap[1])
-        notes.append(f"--kidnap {kidnap_step}: before step {kidnap[0]} the robot is carried to route step {kidnap[1]}, "
-                     f"so the run has {steps} steps instead of {n}")
+        notes.append(
+            f"--kidnap {kidnap_step}: before step {kidnap[0]} the robot is carried to route step {kidnap[1]}, so the run has {steps} steps instead of {n}"
+        )
         if steps - kidnap[0] < 10:
-            notes.append(f"--kidnap {kidnap_step}: only {steps - kidnap[0]} steps follow the kidnapping, too few to see a recovery; "
-                         f"a step from {n // 2} to {n - 10} leaves more")
+            notes.append(
+                f"--kidnap {kidnap_step}: only {steps - kidnap[0]} steps follow the kidnapping, too few to see a recovery; "
+                f"a step from {n // 2} to {n - 10} leaves more"
+            )
     why = "--kidnap" if kidnap is not None else ("--unknown-start" if unknown_start else None)
     if why and method in FINDS_HEADING_BY_COMPASS and "compass" not in sensors:
         if exact_sensors:
-            notes.append(f"{why} with {method} and no compass: the heading is unknown too, so the filter rarely finds the robot "
-                         "(pf from an unknown start: within 20 steps on 8 of seeds 0-19, 18 with the compass; add compass to --sensors)")
+            notes.append(
+                f"{why} with {method} and no compass: the heading is unknown too, so the filter rarely finds the robot "
+                "(pf from an unknown start: within 20 steps on 8 of seeds 0-19, 18 with the compass; add compass to --sensors)"
+            )
         else:
             sensors = sensors + ("compass",)
             added.append("compass")
-            notes.append(f"{why} with {method}: the compass is added to the sensors ({','.join(sensors)}) because the filter must find "
-                         "the heading as well as the position; JSON config.added_sensors records it (--exact-sensors to run without)")
+            notes.append(
+                f"{why} with {method}: the compass is added to the sensors ({','.join(sensors)}) because the filter must find "
+                "the heading as well as the position; JSON config.added_sensors records it (--exact-sensors to run without)"
+            )
     if kidnap is not None and method is not None:
         if method in KIDNAP_RECOVERY:
             pass
@@ -368,21 +403,27 @@ def setup_run(map_spec, sensors, failures=None, kidnap_step=None, method: str | 
             if int(given.get("heading_bins", 0) or 0) >= 3:
                 if "uniform_mix" not in given:
                     options["uniform_mix"] = 1e-3
-                    notes.append("--kidnap with grid: uniform_mix 0.001 is mixed into each prediction so the grid can find the robot again "
-                                 "(JSON config.method_options)")
+                    notes.append(
+                        "--kidnap with grid: uniform_mix 0.001 is mixed into each prediction so the grid can find the robot again (JSON config.method_options)"
+                    )
             else:
-                notes.append("--kidnap with grid: a grid with the heading known (--heading-bins 0) follows the odometry's heading and cannot find "
-                             "the robot again; use --heading-bins 36 with the compass, or --method pf")
+                notes.append(
+                    "--kidnap with grid: a grid with the heading known (--heading-bins 0) follows the odometry's heading and cannot find "
+                    "the robot again; use --heading-bins 36 with the compass, or --method pf"
+                )
         else:
-            notes.append(f"--kidnap with {method}: this method has no way to notice a kidnapping, so its error stays large after step {kidnap[0]}; "
-                         "pf and slam detect and recover")
+            notes.append(
+                f"--kidnap with {method}: this method has no way to notice a kidnapping, so its error stays large after step {kidnap[0]}; "
+                "pf and slam detect and recover"
+            )
     if "light" in sensors and getattr(world, "beacon", None) is None:
         raise UserError(f"map {name} has no light beacon; drop light from the sensors", "--sensors", ",".join(sensors))
     fails = {}
     for f in failures or []:
         if f.sensor not in sensors:
-            raise UserError(f"{f.sensor} is not among the sensors in use ({','.join(sensors) or 'none'}); add it to --sensors or drop this --fail",
-                            "--fail", f.spec)
+            raise UserError(
+                f"{f.sensor} is not among the sensors in use ({','.join(sensors) or 'none'}); add it to --sensors or drop this --fail", "--fail", f.spec
+            )
         if f.sensor in fails:
             raise UserError(f"{f.sensor} already fails (--fail {fails[f.sensor][2]}); give one window per sensor", "--fail", f.spec)
         if f.first >= steps:
@@ -392,8 +433,11 @@ def setup_run(map_spec, sensors, failures=None, kidnap_step=None, method: str | 
 
 
 def add_exact_sensors(parser):
-    parser.add_argument("--exact-sensors", action="store_true",
-                        help="use exactly --sensors: do not add the compass that pf and slam need to find the heading after --kidnap or from --unknown-start")
+    parser.add_argument(
+        "--exact-sensors",
+        action="store_true",
+        help="use exactly --sensors: do not add the compass that pf and slam need to find the heading after --kidnap or from --unknown-start",
+    )
 
 
 KIDNAP_KEYS = ("detected", "false_alarms", "steps_to_detect", "steps_to_converge", "recovered")
@@ -414,16 +458,27 @@ def kidnap_report(result, kidnap, detections, has_detector: bool = True) -> dict
     step = int(kidnap[0])
     if has_detector:
         o = kidnap_outcome(result.estimates, result.truth, step, detections)
-        out = {"detected": bool(o["detected"]), "false_alarms": int(o["false_alarms"]),
-               "steps_to_detect": int(o["steps_to_detect"]) if math.isfinite(o["steps_to_detect"]) else None,
-               "steps_to_converge": int(o["steps_to_converge"]) if math.isfinite(o["steps_to_converge"]) else None,
-               "recovered": bool(o["recovered"]), "detections": [int(d) for d in detections]}
+        out = {
+            "detected": bool(o["detected"]),
+            "false_alarms": int(o["false_alarms"]),
+            "steps_to_detect": int(o["steps_to_detect"]) if math.isfinite(o["steps_to_detect"]) else None,
+            "steps_to_converge": int(o["steps_to_converge"]) if math.isfinite(o["steps_to_converge"]) else None,
+            "recovered": bool(o["recovered"]),
+            "detections": [int(d) for d in detections],
+        }
     else:
         back = converged_index(position_errors(result.estimates, result.truth), start=step)
-        out = {"detected": None, "false_alarms": None, "steps_to_detect": None,
-               "steps_to_converge": None if back is None else back - step, "recovered": back is not None, "detections": []}
-    out["recovered_means"] = (f"{'detected, then ' if has_detector else ''}position error under {CONVERGENCE_TOLERANCE:g} in "
-                              f"for {CONVERGENCE_HOLD} steps in a row")
+        out = {
+            "detected": None,
+            "false_alarms": None,
+            "steps_to_detect": None,
+            "steps_to_converge": None if back is None else back - step,
+            "recovered": back is not None,
+            "detections": [],
+        }
+    out["recovered_means"] = (
+        f"{'detected, then ' if has_detector else ''}position error under {CONVERGENCE_TOLERANCE:g} in for {CONVERGENCE_HOLD} steps in a row"
+    )
     return out
 
 
@@ -439,13 +494,31 @@ def detections_of(algorithm, hooks=()):
 
 # -- output -------------------------------------------------------------------------------
 UNITS = {
-    "mse": "in²", "mse_before": "in²", "mse_after": "in²",
-    "rmse": "in", "rmse_after_20": "in", "max_error": "in", "max_before": "in", "max_after": "in", "final_error": "in",
-    "length": "in", "path_length": "in",
-    "heading_error": "rad", "final_heading_error": "rad",
-    "steps": "steps", "steps_to_detect": "steps", "steps_to_converge": "steps",
-    "x": "in", "y": "in", "t": "rad", "theta": "rad",
-    "pos_noise": "in", "cover_radius": "in", "crossing_radius": "in", "train_seconds": "s", "angle": "rad",
+    "mse": "in²",
+    "mse_before": "in²",
+    "mse_after": "in²",
+    "rmse": "in",
+    "rmse_after_20": "in",
+    "max_error": "in",
+    "max_before": "in",
+    "max_after": "in",
+    "final_error": "in",
+    "length": "in",
+    "path_length": "in",
+    "heading_error": "rad",
+    "final_heading_error": "rad",
+    "steps": "steps",
+    "steps_to_detect": "steps",
+    "steps_to_converge": "steps",
+    "x": "in",
+    "y": "in",
+    "t": "rad",
+    "theta": "rad",
+    "pos_noise": "in",
+    "cover_radius": "in",
+    "crossing_radius": "in",
+    "train_seconds": "s",
+    "angle": "rad",
 }
 """Units of the figures the commands print (the JSON holds the bare numbers)."""
 
@@ -561,10 +634,44 @@ def json_keys(*lines: str) -> str:
 
 
 __all__ = [
-    "BUILTIN_SENSORS", "cli_sensors", "DEFAULT_SENSORS", "FINDS_HEADING_BY_COMPASS", "add_exact_sensors", "Failure", "KIDNAP_RECOVERY", "RunSetup", "SEED_MAX", "UNITS", "add_fail", "add_json", "add_kidnap", "add_map",
-    "add_progress", "add_seed", "add_seeds", "add_sensors", "count_value", "detections_of", "emit", "fail_value", "file_to_write", "fmt_interval", "fmt_value",
-    "json_keys", "kidnap_report", "kidnap_target", "map_value", "note", "output_file", "seed_value", "seeds_value", "sensors_value", "setup_run",
-    "show_progress", "step_value", "unit_of",
+    "BUILTIN_SENSORS",
+    "cli_sensors",
+    "DEFAULT_SENSORS",
+    "FINDS_HEADING_BY_COMPASS",
+    "add_exact_sensors",
+    "Failure",
+    "KIDNAP_RECOVERY",
+    "RunSetup",
+    "SEED_MAX",
+    "UNITS",
+    "add_fail",
+    "add_json",
+    "add_kidnap",
+    "add_map",
+    "add_progress",
+    "add_seed",
+    "add_seeds",
+    "add_sensors",
+    "count_value",
+    "detections_of",
+    "emit",
+    "fail_value",
+    "file_to_write",
+    "fmt_interval",
+    "fmt_value",
+    "json_keys",
+    "kidnap_report",
+    "kidnap_target",
+    "map_value",
+    "note",
+    "output_file",
+    "seed_value",
+    "seeds_value",
+    "sensors_value",
+    "setup_run",
+    "show_progress",
+    "step_value",
+    "unit_of",
 ]
 
 
@@ -579,8 +686,7 @@ def method_value(text, option="--method") -> str:
 def add_method(parser, default: str, help: str):
     from msslam_teach.experiments.methods import method_names
 
-    parser.add_argument("--method", default=default, type=_as_type(method_value, "--method"),
-                        help=f"{help} ({', '.join(method_names())}; default {default})")
+    parser.add_argument("--method", default=default, type=_as_type(method_value, "--method"), help=f"{help} ({', '.join(method_names())}; default {default})")
 
 
 def prepare_checked(setup: RunSetup, seed: int, method: str, method_options: dict, option_names: dict | None = None):

@@ -35,8 +35,8 @@ def run(args) -> int:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from msslam_teach.metrics import position_errors
     from msslam_teach.experiments.simulate import simulate_run
+    from msslam_teach.metrics import position_errors
     from msslam_teach.viz.plots import plot_errors, plot_map, plot_paths
     from msslam_teach.world.builtin import builtin_map
 

@@ -35,10 +35,16 @@ def add_arguments(p):
     p.add_argument("--memory", type=int, default=2048, metavar="MB", help="memory limit of a notebook's process (default 2048)")
     p.add_argument("--disk", type=int, default=256, metavar="MB", help="size of a notebook's scratch file system (default 256)")
     p.add_argument("--max-size", type=float, default=100.0, metavar="MB", help="larger submission files get status too_large (default 100)")
-    p.add_argument("--isolation", default="namespace", help="namespace (default: the notebook sees no file of the course) or process (for systems without namespaces)")
+    p.add_argument(
+        "--isolation", default="namespace", help="namespace (default: the notebook sees no file of the course) or process (for systems without namespaces)"
+    )
     p.add_argument("--master", default=None, metavar="IPYNB", help="the master notebook (default solutions/<assignment>.ipynb)")
-    p.add_argument("--id-pattern", default=None, metavar="REGEX", help="take the student id from the file name with this regular expression (group 'id' or group 1)")
-    p.add_argument("--dask", default=None, metavar="SCHEDULER", help="grade on a Dask cluster: a scheduler address, or 'local' for a LocalCluster of --jobs processes")
+    p.add_argument(
+        "--id-pattern", default=None, metavar="REGEX", help="take the student id from the file name with this regular expression (group 'id' or group 1)"
+    )
+    p.add_argument(
+        "--dask", default=None, metavar="SCHEDULER", help="grade on a Dask cluster: a scheduler address, or 'local' for a LocalCluster of --jobs processes"
+    )
     g = p.add_mutually_exclusive_group()
     g.add_argument("--progress", dest="progress", action="store_true", default=None, help="show a progress bar (default: when stderr is a terminal)")
     g.add_argument("--no-progress", dest="progress", action="store_false")
@@ -138,8 +144,17 @@ def run(args) -> int:
         autograder = grade.build_autograder(master)
         client, cluster = _executor(args)
         executor = client.get_executor() if client is not None else None
-        summary = grade.grade_class(autograder, submissions, args.out, feedback_dir=args.feedback, executor=executor,
-                                    jobs=args.jobs, limits=limits, progress=progress, max_bytes=int(args.max_size * 2**20))
+        summary = grade.grade_class(
+            autograder,
+            submissions,
+            args.out,
+            feedback_dir=args.feedback,
+            executor=executor,
+            jobs=args.jobs,
+            limits=limits,
+            progress=progress,
+            max_bytes=int(args.max_size * 2**20),
+        )
     finally:
         signal.signal(signal.SIGTERM, old)
         if client is not None:

@@ -58,7 +58,12 @@ def add_arguments(p):
     p.add_argument("--optimizer", choices=OPTIMIZER_NAMES, help="sgd (with momentum) or adam (default sgd)")
     p.add_argument("--learning-rate", type=_real("--learning-rate", positive=True), metavar="LR", help="step size (default 0.1 for sgd, 0.01 for adam)")
     p.add_argument("--max-epochs", type=_count("--max-epochs", 1), metavar="E", help="upper limit on epochs (default 1000)")
-    p.add_argument("--patience", type=_count("--patience", 1), metavar="E", help="early-stopping patience in epochs (default: 200 for random data; path data train the whole --max-epochs budget and keep the best validation epoch)")
+    p.add_argument(
+        "--patience",
+        type=_count("--patience", 1),
+        metavar="E",
+        help="early-stopping patience in epochs (default: 200 for random data; path data train the whole --max-epochs budget and keep the best validation epoch)",
+    )
     p.add_argument("--angle", choices=("given", "estimate"), help="bin1d joist angle: the map's, or estimated by line tracking (needs --data path)")
     add_seed(p, default=None, help="random seed (default: the figure's, else 0)")
     add_seeds(p)
@@ -99,8 +104,12 @@ def _angle_from_path(exp, no_run_error, user_error):
     try:
         yield
     except no_run_error as err:
-        raise user_error(f"the path never follows a joist for {err.min_length:g} in (the longest run of joist hits is {err.longest:.3g} in), "
-                         "so the bin1d joist angle cannot be estimated from it; use --angle given (the map's angle)", "--angle", exp.angle) from None
+        raise user_error(
+            f"the path never follows a joist for {err.min_length:g} in (the longest run of joist hits is {err.longest:.3g} in), "
+            "so the bin1d joist angle cannot be estimated from it; use --angle given (the map's angle)",
+            "--angle",
+            exp.angle,
+        ) from None
 
 
 def run(args) -> int:
@@ -120,8 +129,9 @@ def run(args) -> int:
     with user_input("--figure", args.figure, keys=keys):
         exp = get_experiment(base, **overrides)
     if exp.encoding == "bin1d" and exp.angle == "estimate" and exp.data != "path":
-        raise UserError("estimating the joist angle by line tracking needs path data (readings in time order); use --data path or --angle given",
-                        "--angle", "estimate")
+        raise UserError(
+            "estimating the joist angle by line tracking needs path data (readings in time order); use --data path or --angle given", "--angle", "estimate"
+        )
     with user_input("--map", exp.map):
         from msslam_teach.world.builtin import load_map
 
@@ -140,18 +150,43 @@ def run(args) -> int:
         stats = {k: span(result.summary[f"accuracy_{k}"]) for k in ACCURACIES if f"accuracy_{k}" in result.summary}
         stats.update({k: span(result.summary[k]) for k in ("epochs", "train_seconds")})
         baseline = {k: result.summary[f"baseline_{k}"]["mean"] for k in ("grid", "balanced")}
-        rows = [{"seed": r["seed"], "accuracy": {k: r.get(f"accuracy_{k}") for k in ACCURACIES}, "baseline": {k: r[f"baseline_{k}"] for k in ("grid", "balanced")},
-                 "epochs": r["epochs"], "best_epoch": r["best_epoch"], "stopped_early": bool(r["stopped_early"]), "train_seconds": r["train_seconds"]}
-                for r in result.rows]
+        rows = [
+            {
+                "seed": r["seed"],
+                "accuracy": {k: r.get(f"accuracy_{k}") for k in ACCURACIES},
+                "baseline": {k: r[f"baseline_{k}"] for k in ("grid", "balanced")},
+                "epochs": r["epochs"],
+                "best_epoch": r["best_epoch"],
+                "stopped_early": bool(r["stopped_early"]),
+                "train_seconds": r["train_seconds"],
+            }
+            for r in result.rows
+        ]
         out = {"config": config, "seeds": list(result.seeds), "decision_metric": DECISION_METRIC, "stats": stats, "baseline": baseline, "rows": rows}
         if not args.json:
-            out = {"config": config, "decides": _DECIDES, **{_label(k): f"{v['mean']:.4f} [{v['min']:.4f}, {v['max']:.4f}] (mean [min, max])" for k, v in stats.items()}, **_baseline_lines(baseline)}
+            out = {
+                "config": config,
+                "decides": _DECIDES,
+                **{_label(k): f"{v['mean']:.4f} [{v['min']:.4f}, {v['max']:.4f}] (mean [min, max])" for k, v in stats.items()},
+                **_baseline_lines(baseline),
+            }
         emit(out, args.json, title=f"joist network, {exp.encoding} encoding, {args.seeds} seeds ({seed} to {seed + args.seeds - 1})")
         return 0
     with _angle_from_path(exp, NoJoistRunError, UserError):
         run_ = run_experiment(exp, seed=seed, progress=progress)
     summary = run_.summary()
-    out = {"config": config, "decision_metric": summary["decision_metric"], "accuracy": summary["accuracy"], "baseline": summary["baseline"], "epochs": summary["epochs"], "best_epoch": summary["best_epoch"], "stopped_early": summary["stopped_early"], "train_seconds": summary["train_seconds"], "final_errors": summary["final_errors"], "angle": summary["angle"]}
+    out = {
+        "config": config,
+        "decision_metric": summary["decision_metric"],
+        "accuracy": summary["accuracy"],
+        "baseline": summary["baseline"],
+        "epochs": summary["epochs"],
+        "best_epoch": summary["best_epoch"],
+        "stopped_early": summary["stopped_early"],
+        "train_seconds": summary["train_seconds"],
+        "final_errors": summary["final_errors"],
+        "angle": summary["angle"],
+    }
     if summary["angle_info"]:
         out["angle_info"] = summary["angle_info"]
     if not args.json:

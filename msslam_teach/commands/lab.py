@@ -25,7 +25,13 @@ HELP = "open JupyterLab on the exercises (127.0.0.1), with the library and live 
 
 
 def add_arguments(p):
-    p.add_argument("folder", nargs="?", default=None, metavar="FOLDER", help="the folder to open (default: ./exercises, else the exercises of the msslam-teach source tree)")
+    p.add_argument(
+        "folder",
+        nargs="?",
+        default=None,
+        metavar="FOLDER",
+        help="the folder to open (default: ./exercises, else the exercises of the msslam-teach source tree)",
+    )
     p.add_argument("--port", type=int, default=None, help="port to serve on (default: JupyterLab's, 8888 or the next free one)")
     p.add_argument("--no-browser", action="store_true", help="do not open a web browser; print the address to open instead")
     p.add_argument("--token", default=None, help="the token the browser must present (default: a new random one, printed by JupyterLab)")
@@ -72,7 +78,9 @@ def run(args) -> int:
     if args.folder is None:
         folder = default_folder()
         if folder is None:
-            sys.stderr.write("msslam-teach: error: FOLDER not given and there is no exercises/ folder here: run it from the course folder, or name the folder to open\n")
+            sys.stderr.write(
+                "msslam-teach: error: FOLDER not given and there is no exercises/ folder here: run it from the course folder, or name the folder to open\n"
+            )
             return 2
     else:
         folder = Path(args.folder)
@@ -87,7 +95,7 @@ def run(args) -> int:
         print(shlex.join(cmd))
         return 0
     if importlib.util.find_spec("jupyterlab") is None:
-        sys.stderr.write("msslam-teach: error: JupyterLab is not installed in this environment: run `make install`, or pip install -e \".[lab]\"\n")
+        sys.stderr.write('msslam-teach: error: JupyterLab is not installed in this environment: run `make install`, or pip install -e ".[lab]"\n')
         return 2
     # the notebooks' kernel is this interpreter: put the library's folder first on its path too, so a
     # source tree that was never pip-installed still imports (the kernel inherits the environment)

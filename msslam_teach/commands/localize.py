@@ -64,12 +64,20 @@ def add_arguments(p):
     add_seeds(p)
     p.add_argument("--unknown-start", action="store_true", help="start with no idea where the robot is (uniform belief)")
     add_kidnap(p)
-    p.add_argument("--particles", type=_as_type(lambda t, o: count_value(t, o, 1, "a number of particles"), "--particles"), metavar="N",
-                   help="number of particles (particle-filter methods)")
+    p.add_argument(
+        "--particles",
+        type=_as_type(lambda t, o: count_value(t, o, 1, "a number of particles"), "--particles"),
+        metavar="N",
+        help="number of particles (particle-filter methods)",
+    )
     p.add_argument("--resample", metavar="NAME", help="resampler (particle-filter methods)")
     p.add_argument("--fusion", metavar="RULE", help="how sensor maps are combined: product, sum, weighted, mean, median")
-    p.add_argument("--heading-bins", type=_as_type(lambda t, o: count_value(t, o, 0, "a number of heading bins"), "--heading-bins"), metavar="N",
-                   help="grid: heading bins (0 = heading known, 36 = 10 degrees)")
+    p.add_argument(
+        "--heading-bins",
+        type=_as_type(lambda t, o: count_value(t, o, 0, "a number of heading bins"), "--heading-bins"),
+        metavar="N",
+        help="grid: heading bins (0 = heading known, 36 = 10 degrees)",
+    )
     p.add_argument("--estimate", metavar="NAME", help="how the estimate is read off (grid: argmax, weighted)")
     p.add_argument("--option", action="append", metavar="KEY=VALUE", help="any other method option (VALUE read as JSON if it parses, else a string)")
     add_exact_sensors(p)
@@ -77,8 +85,14 @@ def add_arguments(p):
     add_json(p)
 
 
-_FLAGS = (("unknown_start", "--unknown-start"), ("particles", "--particles"), ("resample", "--resample"), ("fusion", "--fusion"),
-          ("heading_bins", "--heading-bins"), ("estimate", "--estimate"))
+_FLAGS = (
+    ("unknown_start", "--unknown-start"),
+    ("particles", "--particles"),
+    ("resample", "--resample"),
+    ("fusion", "--fusion"),
+    ("heading_bins", "--heading-bins"),
+    ("estimate", "--estimate"),
+)
 
 
 def method_options(args) -> dict:
@@ -124,9 +138,9 @@ class LocalizeTask:
     def __call__(self, seed: int) -> dict:
         import numpy as np
 
-        from msslam_teach.commands._common import detections_of, kidnap_hooks, kidnap_report
-        from msslam_teach.metrics import CONVERGENCE_WITHIN, converged_step, position_errors
+        from msslam_teach.commands._common import detections_of, kidnap_report
         from msslam_teach.experiments.simulate import prepare_run, run_prepared
+        from msslam_teach.metrics import CONVERGENCE_WITHIN, converged_step, position_errors
 
         opts = dict(self.options)
         hooks = []
@@ -157,8 +171,16 @@ def run(args) -> int:
 
     given = method_options(args)
     sensors = args.sensors if args.sensors is not None else tuple(DEFAULT_SENSORS.split(","))
-    setup = setup_run(args.map, sensors, None, args.kidnap, args.method, method_options=given, unknown_start=args.unknown_start,
-                      exact_sensors=args.exact_sensors or args.sensors is not None and args.kidnap is None)
+    setup = setup_run(
+        args.map,
+        sensors,
+        None,
+        args.kidnap,
+        args.method,
+        method_options=given,
+        unknown_start=args.unknown_start,
+        exact_sensors=args.exact_sensors or args.sensors is not None and args.kidnap is None,
+    )
     for text in setup.notes:
         note(text)
     opts = {**setup.method_options, **given}
@@ -166,8 +188,15 @@ def run(args) -> int:
     # build the method once before anything runs: a setting it refuses is a one-line error naming its option
     prepare_checked(setup, args.seed, args.method, {k: v for k, v in opts.items()}, names)
     task = LocalizeTask(map=args.map, sensors=setup.sensors, method=args.method, kidnap=setup.kidnap, options=opts)
-    config = {"command": "localize", "method": args.method, "map": setup.map, **setup.config(), "seed": args.seed,
-              "unknown_start": bool(args.unknown_start), "method_options": opts}
+    config = {
+        "command": "localize",
+        "method": args.method,
+        "map": setup.map,
+        **setup.config(),
+        "seed": args.seed,
+        "unknown_start": bool(args.unknown_start),
+        "method_options": opts,
+    }
     rule = f"position error under {CONVERGENCE_TOLERANCE:g} in for {CONVERGENCE_HOLD} steps in a row"
     if args.seeds is None:
         out = {"config": config}

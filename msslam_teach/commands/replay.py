@@ -56,8 +56,9 @@ def replay_log(path, method: str, sensors=None):
         sensors = sensors_value(sensors) if isinstance(sensors, str) else tuple(sensors)
         missing = [s for s in sensors if s not in recorded]
         if missing:
-            raise UserError(f"the log has no {', '.join(missing)} readings; it has readings of {', '.join(recorded) or 'no sensor'}",
-                            "--sensors", ",".join(sensors))
+            raise UserError(
+                f"the log has no {', '.join(missing)} readings; it has readings of {', '.join(recorded) or 'no sensor'}", "--sensors", ",".join(sensors)
+            )
     seed = int(header.get("seed", 0) or 0)
     rng = seeds.stream(seed, "method")
     with user_input("--method", method):
@@ -69,8 +70,15 @@ def run(args) -> int:
     import numpy as np
 
     result, header, sensors = replay_log(args.log, args.method, args.sensors)
-    config = {"command": "replay", "log": args.log, "method": args.method, "map": header.get("map", {}).get("name"), "seed": header.get("seed"),
-              "sensors": list(sensors), "source": header.get("source", "simulator")}
+    config = {
+        "command": "replay",
+        "log": args.log,
+        "method": args.method,
+        "map": header.get("map", {}).get("name"),
+        "seed": header.get("seed"),
+        "sensors": list(sensors),
+        "source": header.get("source", "simulator"),
+    }
     out = {"config": config}
     if result.truth is not None:
         out.update(result.metrics)
@@ -78,12 +86,19 @@ def run(args) -> int:
         return 0
     est = result.estimates
     xy = np.vstack([np.asarray(header["map"]["start"], dtype=float)[:2], est[:, :2]]) if "map" in header else est[:, :2]
-    out.update({"ground_truth": False, "steps": int(len(est)), "path_length": float(np.sum(np.hypot(*np.diff(xy, axis=0).T))),
-                "final_estimate": {k: float(v) for k, v in zip("xyt", est[-1])} if len(est) else None})
+    out.update(
+        {
+            "ground_truth": False,
+            "steps": int(len(est)),
+            "path_length": float(np.sum(np.hypot(*np.diff(xy, axis=0).T))),
+            "final_estimate": {k: float(v) for k, v in zip("xyt", est[-1])} if len(est) else None,
+        }
+    )
     if args.json:
         emit(out, True)
         return 0
     emit(out, False, title=f"{args.method} replayed from {args.log}: the estimated path")
-    print("this log has no ground truth (it was recorded from a robot), so there is no error to report; "
-          "the figures above describe the path the method estimated")
+    print(
+        "this log has no ground truth (it was recorded from a robot), so there is no error to report; the figures above describe the path the method estimated"
+    )
     return 0

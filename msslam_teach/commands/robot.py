@@ -21,10 +21,16 @@ def add_arguments(p):
     p.add_argument("port", help="serial port or URL: /dev/rfcomm0, /dev/ttyUSB0, a pty path, socket://127.0.0.1:PORT")
     p.add_argument("--baud", type=int, default=115200, help="baud rate (default 115200, the BlueSMiRF's)")
     p.add_argument("--timeout", type=float, default=1.0, help="seconds to wait for a reply before retrying (default 1)")
-    p.add_argument("--retries", type=_as_type(lambda t, o: count_value(t, o, 1, "a number of tries"), "--retries"), default=5, help="tries per command (default 5)")
+    p.add_argument(
+        "--retries", type=_as_type(lambda t, o: count_value(t, o, 1, "a number of tries"), "--retries"), default=5, help="tries per command (default 5)"
+    )
     p.add_argument("--route", action="store_true", help="drive the map's route")
-    p.add_argument("--steps", type=_as_type(lambda t, o: count_value(t, o, 1, "a number of steps"), "--steps"), default=None,
-                   help="drive only the first STEPS steps of the route")
+    p.add_argument(
+        "--steps",
+        type=_as_type(lambda t, o: count_value(t, o, 1, "a number of steps"), "--steps"),
+        default=None,
+        help="drive only the first STEPS steps of the route",
+    )
     add_map(p)
     p.add_argument("--log", metavar="FILE", type=file_to_write("--log"), help="record the run with --route (JSON Lines; replay it with msslam-teach replay)")
     add_json(p)
@@ -45,9 +51,10 @@ def run(args) -> int:
     with user_input("--map", args.map):
         world = load_map(args.map) if args.route else None
     header = None if world is None else {"map": world.to_dict(), "sensors": ["ir", "joist", "light", "compass"]}
-    with user_input("port", args.port, keys={"timeout": ("--timeout", args.timeout), "baudrate": ("--baud", args.baud), "retries": ("--retries", args.retries)}):
-        robot = SerialRobot(args.port, baudrate=args.baud, timeout=args.timeout, retries=args.retries, log=args.log if args.route else None,
-                            log_header=header)
+    with user_input(
+        "port", args.port, keys={"timeout": ("--timeout", args.timeout), "baudrate": ("--baud", args.baud), "retries": ("--retries", args.retries)}
+    ):
+        robot = SerialRobot(args.port, baudrate=args.baud, timeout=args.timeout, retries=args.retries, log=args.log if args.route else None, log_header=header)
     with robot:
         out = {"robot": robot.name, "ping_ms": robot.ping() * 1000}
         out["status"] = robot.status()

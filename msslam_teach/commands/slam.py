@@ -44,11 +44,19 @@ SLAM_OPTIONS = {"particles": "--particles", "fusion": "--fusion", "estimate": "-
 
 def add_slam_options(p):
     """The FastSLAM settings ``slam`` and ``table`` share."""
-    p.add_argument("--particles", type=_as_type(lambda t, o: count_value(t, o, 1, "a number of particles"), "--particles"), default=100,
-                   help="number of particles (default 100, the thesis')")
+    p.add_argument(
+        "--particles",
+        type=_as_type(lambda t, o: count_value(t, o, 1, "a number of particles"), "--particles"),
+        default=100,
+        help="number of particles (default 100, the thesis')",
+    )
     p.add_argument("--fusion", default=None, help="fusion rule: product (default), sum, weighted (the thesis' sum with its sensor table), mean, median")
     p.add_argument("--estimate", default="weighted_mean", help="estimate: weighted_mean (default), kmeans (the thesis'), kmeans_merged, best, mean")
-    p.add_argument("--resampling", default=None, help="when to resample: every (thesis, default), ess, ess:FRACTION, interval:STEPS[:MEMORY] (weight filter, eq. 5.4 / IIR)")
+    p.add_argument(
+        "--resampling",
+        default=None,
+        help="when to resample: every (thesis, default), ess, ess:FRACTION, interval:STEPS[:MEMORY] (weight filter, eq. 5.4 / IIR)",
+    )
 
 
 def check_slam_options(particles, fusion, estimate, resampling, association="thresholds") -> dict:
@@ -60,8 +68,10 @@ def check_slam_options(particles, fusion, estimate, resampling, association="thr
 
     with user_input("--resampling", resampling):
         policy = parse_resampling(resampling)
-    keys = {k: (opt, {"particles": particles, "fusion": fusion, "estimate": estimate, "association": association, "resampling": resampling}[k])
-            for k, opt in SLAM_OPTIONS.items()}
+    keys = {
+        k: (opt, {"particles": particles, "fusion": fusion, "estimate": estimate, "association": association, "resampling": resampling}[k])
+        for k, opt in SLAM_OPTIONS.items()
+    }
     with user_input("--fusion/--estimate/--association", None, keys=keys):
         landmarks = LandmarkConfig(association=association)
         extra = {"resampling": policy} if policy is not None else {}
@@ -84,8 +94,20 @@ def add_arguments(p):
     add_json(p)
 
 
-def slam_run(map="default", sensors=("ir", "joist", "light"), seed=0, particles=100, fusion=None, estimate="weighted_mean", association="thresholds",
-             failures=None, kidnap_step=None, resampling=None, exact_sensors=False, say=note):
+def slam_run(
+    map="default",
+    sensors=("ir", "joist", "light"),
+    seed=0,
+    particles=100,
+    fusion=None,
+    estimate="weighted_mean",
+    association="thresholds",
+    failures=None,
+    kidnap_step=None,
+    resampling=None,
+    exact_sensors=False,
+    say=note,
+):
     """Run FastSLAM once with command-line settings; returns ``(SlamRun, config dict)``."""
     from msslam_teach.commands._common import setup_run
     from msslam_teach.experiments.slam_runs import run_slam
@@ -97,16 +119,36 @@ def slam_run(map="default", sensors=("ir", "joist", "light"), seed=0, particles=
     extra = check_slam_options(particles, fusion, estimate, resampling, association)
     exp = SlamExperiment("cli", "command line", setup.sensors, failures=setup.failures, kidnap=setup.kidnap)
     run = run_slam(exp, seed, particles, fusion or DEFAULT_FUSION, setup.world, **extra)
-    config = {"command": "slam", "map": setup.map, **setup.config(), "seed": seed, "particles": particles,
-              "fusion": fusion or DEFAULT_FUSION, "estimate": estimate, "association": association, "resampling": resampling or "every"}
+    config = {
+        "command": "slam",
+        "map": setup.map,
+        **setup.config(),
+        "seed": seed,
+        "particles": particles,
+        "fusion": fusion or DEFAULT_FUSION,
+        "estimate": estimate,
+        "association": association,
+        "resampling": resampling or "every",
+    }
     return run, config
 
 
 def run(args) -> int:
     import numpy as np
 
-    slam_run_, config = slam_run(args.map, args.sensors, args.seed, args.particles, args.fusion, args.estimate, args.association,
-                                 args.fail, args.kidnap, args.resampling, exact_sensors=args.exact_sensors)
+    slam_run_, config = slam_run(
+        args.map,
+        args.sensors,
+        args.seed,
+        args.particles,
+        args.fusion,
+        args.estimate,
+        args.association,
+        args.fail,
+        args.kidnap,
+        args.resampling,
+        exact_sensors=args.exact_sensors,
+    )
     from msslam_teach.commands._common import KIDNAP_KEYS, kidnap_report
 
     out = {"config": config}

@@ -18,7 +18,12 @@ HELP = "run an exercise notebook top to bottom in a fresh kernel and write the z
 
 def add_arguments(p):
     p.add_argument("notebook", metavar="NOTEBOOK", help="your exercise notebook, e.g. exercises/02_simulated_world/02_simulated_world.ipynb")
-    p.add_argument("--out", metavar="FILE", default=None, help="the zip to write (default: <notebook>_<student-id>.zip beside the notebook; without --student-id, otter's <notebook>_<timestamp>.zip)")
+    p.add_argument(
+        "--out",
+        metavar="FILE",
+        default=None,
+        help="the zip to write (default: <notebook>_<student-id>.zip beside the notebook; without --student-id, otter's <notebook>_<timestamp>.zip)",
+    )
     p.add_argument("--student-id", metavar="ID", default=None, help="your student id, recorded in the zip (and its default name)")
     p.add_argument("--timeout", type=float, default=600.0, metavar="S", help="seconds any one cell may run (default 600)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of a sentence")
@@ -35,7 +40,11 @@ def run(args) -> int:
         sys.stderr.write(f"msslam-teach: error: {exc}\n")
         return 2
     if args.json:
-        print(json.dumps({"path": str(done.path), "assignment": done.assignment, "student_id": done.student_id, "cells": done.cells, "seconds": round(done.seconds, 2)}))
+        print(
+            json.dumps(
+                {"path": str(done.path), "assignment": done.assignment, "student_id": done.student_id, "cells": done.cells, "seconds": round(done.seconds, 2)}
+            )
+        )
     else:
         print(f"ran all {done.cells} cells in {done.seconds:.1f} s; wrote {done.path}: hand this file in")
     return 0

@@ -36,8 +36,12 @@ def add_arguments(p):
     add_seeds(p, default=20, first="")
     add_slam_options(p)
     p.add_argument("--map", default="default", help="default, tight, rotated, or a JSON map file")
-    p.add_argument("--workers", type=_as_type(lambda t, o: count_value(t, o, 1, "a number of worker processes"), "--workers"), default=None,
-                   help="worker processes (default: one per core, at most 4)")
+    p.add_argument(
+        "--workers",
+        type=_as_type(lambda t, o: count_value(t, o, 1, "a number of worker processes"), "--workers"),
+        default=None,
+        help="worker processes (default: one per core, at most 4)",
+    )
     add_progress(p)
     add_json(p)
 
@@ -90,8 +94,10 @@ def format_table(out: dict) -> str:
     """A plain-text rendering of :func:`msslam_teach.experiments.slam_runs.table`'s result."""
     cfg = out["config"]
     seeds = cfg["seeds"]
-    lines = [f"Table {cfg['table']}: seeds {seeds[0]} to {seeds[-1]} ({len(seeds)}), {cfg['particles']} particles, fusion {cfg['fusion']}, "
-             f"estimate {cfg['estimate']}, resampling {cfg.get('resampling', 'every')}"]
+    lines = [
+        f"Table {cfg['table']}: seeds {seeds[0]} to {seeds[-1]} ({len(seeds)}), {cfg['particles']} particles, fusion {cfg['fusion']}, "
+        f"estimate {cfg['estimate']}, resampling {cfg.get('resampling', 'every')}"
+    ]
     first = next(iter(out["rows"].values()))
     metrics = [m for m in first["summary"] if m not in ("rmse", "heading_error")]
     head = f"{'configuration':<28}" + "".join(f"{m + ' (' + _UNITS.get(m, '') + ') mean [95% CI] (median) thesis':>50}" for m in metrics)
@@ -106,7 +112,9 @@ def format_table(out: dict) -> str:
     lines.append("paired differences (a - b, same seeds):")
     for d in out["comparisons"]:
         unit = _UNITS.get(d["metric"], "")
-        lines.append(f"  {d['a']:>15} - {d['b']:<15} {d['metric']:<9} {d['mean']:8.2f} {unit} [{d['ci_low']:7.2f}, {d['ci_high']:7.2f}]  p = {d['p_value']:.2g}")
+        lines.append(
+            f"  {d['a']:>15} - {d['b']:<15} {d['metric']:<9} {d['mean']:8.2f} {unit} [{d['ci_low']:7.2f}, {d['ci_high']:7.2f}]  p = {d['p_value']:.2g}"
+        )
     return "\n".join(lines)
 
 
@@ -115,14 +123,18 @@ def format_kidnap(out: dict) -> str:
     cfg = out["config"]
     seeds = cfg["seeds"]
     n = out["seeds"]
-    lines = [f"kidnapped robot (Fig. C.3): before step {cfg['kidnap'][0]} carried to route step {cfg['kidnap'][1]}; seeds {seeds[0]} to {seeds[-1]} ({n}), "
-             f"{cfg['particles']} particles, fusion {cfg['fusion']}",
-             f"detected              {out['detected']} of {n} seeds",
-             f"recovered             {out['recovered']} of {n} seeds (detected, then under 5 in for 3 steps in a row)",
-             f"false alarms          {out['false_alarms']} in all"]
+    lines = [
+        f"kidnapped robot (Fig. C.3): before step {cfg['kidnap'][0]} carried to route step {cfg['kidnap'][1]}; seeds {seeds[0]} to {seeds[-1]} ({n}), "
+        f"{cfg['particles']} particles, fusion {cfg['fusion']}",
+        f"detected              {out['detected']} of {n} seeds",
+        f"recovered             {out['recovered']} of {n} seeds (detected, then under 5 in for 3 steps in a row)",
+        f"false alarms          {out['false_alarms']} in all",
+    ]
     for key, what in (("steps_to_detect", "steps to detect"), ("steps_to_converge", "steps to recover")):
         if key in out:
             s = out[key]
-            lines.append(f"{what:<21} {fmt_interval(s['mean'], s['ci_low'], s['ci_high'], 'steps')}, median {s['median']:g}, "
-                         f"range {s['min']:g} to {s['max']:g} (over the recovered seeds)")
+            lines.append(
+                f"{what:<21} {fmt_interval(s['mean'], s['ci_low'], s['ci_high'], 'steps')}, median {s['median']:g}, "
+                f"range {s['min']:g} to {s['max']:g} (over the recovered seeds)"
+            )
     return "\n".join(lines)

@@ -15,8 +15,10 @@ from msslam_teach.commands._common import add_map, add_seed
 
 NAME = "virtual-robot"
 HELP = "serve the robot link protocol from the simulator on a pty or a loopback TCP port"
-EPILOG = ("prints the URL to connect to (a pty path or socket://127.0.0.1:PORT) on stdout, the rest on stderr;\n"
-          "it takes no --json: it serves until interrupted or --duration ends")
+EPILOG = (
+    "prints the URL to connect to (a pty path or socket://127.0.0.1:PORT) on stdout, the rest on stderr;\n"
+    "it takes no --json: it serves until interrupted or --duration ends"
+)
 
 
 def add_arguments(p):
@@ -43,14 +45,21 @@ def run(args) -> int:
 
     if args.duration is not None and args.duration <= 0:
         raise UserError("expected a number of seconds > 0", "--duration", args.duration)
-    keys = {"drop": ("--drop", args.drop), "corrupt": ("--corrupt", args.corrupt), "delay": ("--delay", args.delay),
-            "delay_fraction": ("--delay-fraction", args.delay_fraction), "disconnect_at": ("--disconnect-at", args.disconnect_at),
-            "time_scale": ("--time-scale", args.time_scale), "port": ("--socket", args.socket)}
+    keys = {
+        "drop": ("--drop", args.drop),
+        "corrupt": ("--corrupt", args.corrupt),
+        "delay": ("--delay", args.delay),
+        "delay_fraction": ("--delay-fraction", args.delay_fraction),
+        "disconnect_at": ("--disconnect-at", args.disconnect_at),
+        "time_scale": ("--time-scale", args.time_scale),
+        "port": ("--socket", args.socket),
+    }
     with user_input("--map", args.map):
         world = load_map(args.map)
     with user_input("--drop/--corrupt/--delay", None, keys=keys):
-        faults = LinkFaults(drop=args.drop, corrupt=args.corrupt, delay=args.delay, delay_fraction=args.delay_fraction,
-                            disconnect_at=args.disconnect_at, seed=args.fault_seed)
+        faults = LinkFaults(
+            drop=args.drop, corrupt=args.corrupt, delay=args.delay, delay_fraction=args.delay_fraction, disconnect_at=args.disconnect_at, seed=args.fault_seed
+        )
         robot = VirtualRobot(Simulator(world, seed=args.seed), faults=faults, time_scale=args.time_scale)
         transport = "socket" if args.socket is not None else "pty"
         server = VirtualRobotServer(robot, transport, port=args.socket or 0)

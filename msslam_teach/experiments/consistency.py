@@ -208,13 +208,24 @@ class CloudNeesTask:
         else:
             from msslam_teach.experiments.simulate import simulate_run
 
-            run = simulate_run(self.map, tuple(self.sensors), int(seed), "pf", failures=dict(self.failures), recorder=rec,
-                               method_options={**dict(self.options), "recorder": rec})
+            run = simulate_run(
+                self.map,
+                tuple(self.sensors),
+                int(seed),
+                "pf",
+                failures=dict(self.failures),
+                recorder=rec,
+                method_options={**dict(self.options), "recorder": rec},
+            )
         clouds, est, truth = rec.arrays()
         distinct = min(len(np.unique(c, axis=0)) for c in clouds)
-        return {"mse": float(run.metrics["mse"]), "max_error": float(run.metrics["max_error"]),
-                "nees": cloud_nees(est, truth, clouds).tolist(), "nees_position": cloud_nees(est, truth, clouds, position_only=True).tolist(),
-                "distinct": float(distinct)}
+        return {
+            "mse": float(run.metrics["mse"]),
+            "max_error": float(run.metrics["max_error"]),
+            "nees": cloud_nees(est, truth, clouds).tolist(),
+            "nees_position": cloud_nees(est, truth, clouds, position_only=True).tolist(),
+            "distinct": float(distinct),
+        }
 
 
 def nees_consistency(rows, key: str = "nees", level: float = 0.95) -> ConsistencyCheck:

@@ -15,8 +15,18 @@ from msslam_teach.localization.light_turn import TurnTracker, TurnTrackerConfig
 from msslam_teach.sim.light_scan import LightScanConfig, light_reading, light_scan
 
 
-def track_turn(target: float, pose, sources, rate: float = float(np.deg2rad(3.0)), slip_sigma: float = 0.15, scan_config: LightScanConfig | None = None,
-               config: TurnTrackerConfig | None = None, rng: np.random.Generator | None = None, max_steps: int = 1000, walls=None) -> dict:
+def track_turn(
+    target: float,
+    pose,
+    sources,
+    rate: float = float(np.deg2rad(3.0)),
+    slip_sigma: float = 0.15,
+    scan_config: LightScanConfig | None = None,
+    config: TurnTrackerConfig | None = None,
+    rng: np.random.Generator | None = None,
+    max_steps: int = 1000,
+    walls=None,
+) -> dict:
     """Simulate Alg. 10: scan, then turn at a commanded rate until the tracker says ``target``.
 
     The true turn per interval is the commanded ``rate`` times

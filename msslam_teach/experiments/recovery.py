@@ -55,8 +55,12 @@ class UnknownStartTask:
     def __call__(self, seed: int) -> dict:
         r = simulate_run(self.map, self.sensors, int(seed), "pf", method_options={"unknown_start": True, **dict(self.options)})
         t = converged_index(position_errors(r.estimates, r.truth))
-        return {"steps_to_converge": -1.0 if t is None else float(t), "converged": float(t is not None),
-                "alarms": float(len(r.extras["algorithm"].kidnap_alarms)), "mse": float(r.metrics["mse"])}
+        return {
+            "steps_to_converge": -1.0 if t is None else float(t),
+            "converged": float(t is not None),
+            "alarms": float(len(r.extras["algorithm"].kidnap_alarms)),
+            "mse": float(r.metrics["mse"]),
+        }
 
 
 @dataclass(frozen=True)
@@ -88,12 +92,17 @@ class KidnapTask:
     def __call__(self, seed: int) -> dict:
         step = int(self.kidnap[0])
         r = simulate_run(self.map, self.sensors, int(seed), "pf", kidnap=tuple(self.kidnap), method_options=dict(self.options))
-        out = kidnap_recovery(position_errors(r.estimates, r.truth), step, r.extras["algorithm"].kidnap_alarms,
-                              tolerance=CONVERGENCE_TOLERANCE, hold=CONVERGENCE_HOLD)
+        out = kidnap_recovery(
+            position_errors(r.estimates, r.truth), step, r.extras["algorithm"].kidnap_alarms, tolerance=CONVERGENCE_TOLERANCE, hold=CONVERGENCE_HOLD
+        )
         detect, back = out["detection_delay"], out["reconverge_delay"]
-        return {"detected": float(detect is not None), "steps_to_detect": -1.0 if detect is None else float(detect),
-                "false_alarms": float(out["false_alarms"]), "recovered": float(back is not None),
-                "steps_to_recover": -1.0 if back is None else float(back)}
+        return {
+            "detected": float(detect is not None),
+            "steps_to_detect": -1.0 if detect is None else float(detect),
+            "false_alarms": float(out["false_alarms"]),
+            "recovered": float(back is not None),
+            "steps_to_recover": -1.0 if back is None else float(back),
+        }
 
 
 def _seeds(seeds) -> list:

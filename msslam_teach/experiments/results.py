@@ -90,8 +90,7 @@ def html_table(header, rows, caption: str | None = None, strong=()) -> str:
     strong = set(strong)
     label = html.escape(caption or header[0] or "table", quote=True)
     # a wide table scrolls sideways in its own region, which a keyboard user can reach (tabindex) and a screen reader names
-    out = [f'<div class="msslam-results-scroll" role="region" aria-label="{label}" tabindex="0" style="overflow-x: auto">',
-           '<table class="msslam-results">']
+    out = [f'<div class="msslam-results-scroll" role="region" aria-label="{label}" tabindex="0" style="overflow-x: auto">', '<table class="msslam-results">']
     if caption:
         out.append(f"<caption>{html.escape(caption)}</caption>")
     out.append("<thead><tr>" + "".join(f'<th scope="col">{html.escape(h)}</th>' for h in header) + "</tr></thead>")
@@ -115,8 +114,16 @@ def yes_no(flag: bool) -> str:
 # Tables 6.1, C.1, C.2 and the thesis' conclusions from them
 # ---------------------------------------------------------------------------
 
-ERROR_HEADER = ("configuration", "thesis MSE (in²)", "ours: MSE mean [95% CI]", "our seeds below the thesis' MSE", "thesis max (in)",
-                "ours: max mean [95% CI]", "our seeds below the thesis' max", "thesis inside our interval (MSE / max)")
+ERROR_HEADER = (
+    "configuration",
+    "thesis MSE (in²)",
+    "ours: MSE mean [95% CI]",
+    "our seeds below the thesis' MSE",
+    "thesis max (in)",
+    "ours: max mean [95% CI]",
+    "our seeds below the thesis' max",
+    "thesis inside our interval (MSE / max)",
+)
 
 
 def seeds_below(value: float, values) -> str:
@@ -149,9 +156,18 @@ def error_table(result: dict, thesis_table: str = "6.1"):
             raise ValueError(f"the result has no row {key!r} of Table {thesis_table}; it has {', '.join(result['rows'])}")
         ours, values = result["rows"][key]["summary"], result["rows"][key]["values"]
         mse, mx = cells["mse"], cells["max_error"]
-        rows.append([mse.row, mse.text, fmt_interval(ours["mse"], mse.decimals), seeds_below(mse.value, values["mse"]),
-                     mx.text, fmt_interval(ours["max_error"], mx.decimals), seeds_below(mx.value, values["max_error"]),
-                     f"{yes_no(in_interval(mse.value, ours['mse']))} / {yes_no(in_interval(mx.value, ours['max_error']))}"])
+        rows.append(
+            [
+                mse.row,
+                mse.text,
+                fmt_interval(ours["mse"], mse.decimals),
+                seeds_below(mse.value, values["mse"]),
+                mx.text,
+                fmt_interval(ours["max_error"], mx.decimals),
+                seeds_below(mx.value, values["max_error"]),
+                f"{yes_no(in_interval(mse.value, ours['mse']))} / {yes_no(in_interval(mx.value, ours['max_error']))}",
+            ]
+        )
     return list(ERROR_HEADER), rows
 
 
@@ -163,16 +179,32 @@ def rules_table(result: dict, rules: dict):
     :func:`thesis_rules_rows`' (the thesis' sum and k-means) on the same
     seeds; rows missing from ``rules`` are left out.
     """
-    header = ["configuration", "thesis MSE (in²)", "ours: product, weighted mean", "ours: sum, k-means (the thesis' rules)", "thesis max (in)",
-              "ours: product, weighted mean", "ours: sum, k-means (the thesis' rules)"]
+    header = [
+        "configuration",
+        "thesis MSE (in²)",
+        "ours: product, weighted mean",
+        "ours: sum, k-means (the thesis' rules)",
+        "thesis max (in)",
+        "ours: product, weighted mean",
+        "ours: sum, k-means (the thesis' rules)",
+    ]
     rows = []
     for key, cells in tv.TABLES["6.1"].items():
         if key not in rules:
             continue
         mse, mx = cells["mse"], cells["max_error"]
         ours, theirs = result["rows"][key]["summary"], rules[key]["summary"]
-        rows.append([mse.row, mse.text, fmt_interval(ours["mse"], mse.decimals), fmt_interval(theirs["mse"], mse.decimals), mx.text,
-                     fmt_interval(ours["max_error"], mx.decimals), fmt_interval(theirs["max_error"], mx.decimals)])
+        rows.append(
+            [
+                mse.row,
+                mse.text,
+                fmt_interval(ours["mse"], mse.decimals),
+                fmt_interval(theirs["mse"], mse.decimals),
+                mx.text,
+                fmt_interval(ours["max_error"], mx.decimals),
+                fmt_interval(theirs["max_error"], mx.decimals),
+            ]
+        )
     return header, rows
 
 
@@ -233,8 +265,13 @@ def claims_table(results: dict, rules: dict | None = None):
     for claim in tv.CLAIMS:
         d = claim_difference(claim, results[claim.table])
         digits = tv.TABLES[claim.table][claim.better][claim.metric].decimals
-        row = [f"“{claim.quote}” ({claim.section})", f"{claim.better} − {claim.worse} ({claim.metric}, Table {claim.table})",
-               fmt(claim.thesis_difference(), digits), fmt_interval(d, digits), claim_verdict(d)]
+        row = [
+            f"“{claim.quote}” ({claim.section})",
+            f"{claim.better} − {claim.worse} ({claim.metric}, Table {claim.table})",
+            fmt(claim.thesis_difference(), digits),
+            fmt_interval(d, digits),
+            claim_verdict(d),
+        ]
         if rules is not None:
             if claim.table == "6.1" and claim.better in rules and claim.worse in rules:
                 r = claim_difference(claim, {"rows": rules})
@@ -347,8 +384,15 @@ def joist_table(joist: dict):
     """
     from msslam_teach.learning.experiments import get_experiment
 
-    header = ["Fig. and setting", "the thesis says", "seeds", "ours: balanced % [95% CI]", "ours: near crossings % [95% CI]",
-              "constant map on the same cells %", "reading: the thesis / ours"]
+    header = [
+        "Fig. and setting",
+        "the thesis says",
+        "seeds",
+        "ours: balanced % [95% CI]",
+        "ours: near crossings % [95% CI]",
+        "constant map on the same cells %",
+        "reading: the thesis / ours",
+    ]
     rows = []
     for figure, theirs, ours in joist_readings(joist):
         exp = get_experiment(figure)
@@ -357,10 +401,17 @@ def joist_table(joist: dict):
         _score, constant = joist_score(s, path)
         thesis = tv.JOIST_FIGURES[figure]
         seeds = figure_seeds(figure, s["balanced"]["n"])
-        rows.append([f"{figure}: {_setting(exp)}", f"“{thesis.quote}” ({thesis.reference}, {thesis.section})",
-                     f"1 (seed {seeds[0]})" if len(seeds) == 1 else f"{len(seeds)} (seeds {seeds[0]}–{seeds[-1]})",
-                     fmt_interval(s["balanced"], 1, 100), fmt_interval(s["crossings"], 1, 100) if path else "—", fmt(constant * 100, 1),
-                     f"{theirs} / {ours}" + ("" if ours == theirs else " (differs)")])
+        rows.append(
+            [
+                f"{figure}: {_setting(exp)}",
+                f"“{thesis.quote}” ({thesis.reference}, {thesis.section})",
+                f"1 (seed {seeds[0]})" if len(seeds) == 1 else f"{len(seeds)} (seeds {seeds[0]}–{seeds[-1]})",
+                fmt_interval(s["balanced"], 1, 100),
+                fmt_interval(s["crossings"], 1, 100) if path else "—",
+                fmt(constant * 100, 1),
+                f"{theirs} / {ours}" + ("" if ours == theirs else " (differs)"),
+            ]
+        )
     return header, rows
 
 
@@ -385,28 +436,60 @@ def recovery_table(unknown: dict, pf_kidnap: dict, slam_kidnap: dict):
     ``slam_kidnap`` from :func:`msslam_teach.experiments.slam_runs.kidnap_trials`.
     Steps are means with a 95% interval over the seeds where it happened.
     """
-    header = ["trial", "the thesis says", "seeds", "found or detected", "steps to detect", "back on the robot", "steps to be back",
-              "kidnap alarms before the jump"]
+    header = [
+        "trial",
+        "the thesis says",
+        "seeds",
+        "found or detected",
+        "steps to detect",
+        "back on the robot",
+        "steps to be back",
+        "kidnap alarms before the jump",
+    ]
 
     def steps(summary):
         return "—" if summary is None else fmt_interval(summary, 1)
 
     n = unknown["seeds"]
-    rows = [[
-        "unknown start, particle filter (chapter 5)",
-        f"“{tv.UNKNOWN_START.quote}” ({tv.UNKNOWN_START.reference}); “{tv.UNKNOWN_START_END.quote}” ({tv.UNKNOWN_START_END.reference})",
-        str(n), f"{_count(unknown['found_within'], n)} within {unknown['within']} steps", "—", _count(unknown["converged"], n),
-        steps(unknown["steps_to_converge"]), f"— ({unknown['alarms']} raised while searching)",
-    ]]
+    rows = [
+        [
+            "unknown start, particle filter (chapter 5)",
+            f"“{tv.UNKNOWN_START.quote}” ({tv.UNKNOWN_START.reference}); “{tv.UNKNOWN_START_END.quote}” ({tv.UNKNOWN_START_END.reference})",
+            str(n),
+            f"{_count(unknown['found_within'], n)} within {unknown['within']} steps",
+            "—",
+            _count(unknown["converged"], n),
+            steps(unknown["steps_to_converge"]),
+            f"— ({unknown['alarms']} raised while searching)",
+        ]
+    ]
     kid_words = f"“{tv.KIDNAP.quote}”; “{tv.KIDNAP_RECOVERY.quote}” ({tv.KIDNAP.reference})"
     n = pf_kidnap["seeds"]
-    rows.append([f"kidnapped robot, particle filter (chapter 5; jump before step {pf_kidnap['kidnap'][0]})", kid_words, str(n),
-                 _count(pf_kidnap["detected"], n), steps(pf_kidnap["steps_to_detect"]), _count(pf_kidnap["recovered"], n),
-                 steps(pf_kidnap["steps_to_recover"]), str(pf_kidnap["false_alarms"])])
+    rows.append(
+        [
+            f"kidnapped robot, particle filter (chapter 5; jump before step {pf_kidnap['kidnap'][0]})",
+            kid_words,
+            str(n),
+            _count(pf_kidnap["detected"], n),
+            steps(pf_kidnap["steps_to_detect"]),
+            _count(pf_kidnap["recovered"], n),
+            steps(pf_kidnap["steps_to_recover"]),
+            str(pf_kidnap["false_alarms"]),
+        ]
+    )
     n = slam_kidnap["seeds"]
-    rows.append([f"kidnapped robot, FastSLAM (chapter 8; jump before step {slam_kidnap['config']['kidnap'][0]})", kid_words, str(n),
-                 _count(slam_kidnap["detected"], n), steps(slam_kidnap.get("steps_to_detect")), _count(slam_kidnap["recovered"], n),
-                 steps(slam_kidnap.get("steps_to_converge")), str(slam_kidnap["false_alarms"])])
+    rows.append(
+        [
+            f"kidnapped robot, FastSLAM (chapter 8; jump before step {slam_kidnap['config']['kidnap'][0]})",
+            kid_words,
+            str(n),
+            _count(slam_kidnap["detected"], n),
+            steps(slam_kidnap.get("steps_to_detect")),
+            _count(slam_kidnap["recovered"], n),
+            steps(slam_kidnap.get("steps_to_converge")),
+            str(slam_kidnap["false_alarms"]),
+        ]
+    )
     return header, rows
 
 
@@ -427,16 +510,31 @@ def learned_map_table(comparison: dict):
     ``holds`` when the difference's 95% interval is below 0. Means with
     their 95% intervals, in in².
     """
-    header = ["rerun on", "IR only: MSE (in²)", "IR + learned map: MSE (in²)", "learned − IR only", "learned map better on",
-              "true map − IR only (for scale)", "the thesis' error reduction, over our seeds"]
+    header = [
+        "rerun on",
+        "IR only: MSE (in²)",
+        "IR + learned map: MSE (in²)",
+        "learned − IR only",
+        "learned map better on",
+        "true map − IR only (for scale)",
+        "the thesis' error reduction, over our seeds",
+    ]
     rows = []
     for drive, table in comparison["tables"].items():
         by_key = {r["key"]: r for r in table["rows"]}
         learned = next(r for r in table["rows"] if r["design"] is not None)
         true = by_key.get("true_map")
-        rows.append([DRIVE_LABELS.get(drive, drive), fmt_interval(table["ir_only"], 2), fmt_interval(learned["mse"], 2),
-                     fmt_interval(learned["difference"], 2, signed=True), _count(learned["better"], learned["n"]),
-                     "—" if true is None else fmt_interval(true["difference"], 2, signed=True), claim_verdict(learned["difference"])])
+        rows.append(
+            [
+                DRIVE_LABELS.get(drive, drive),
+                fmt_interval(table["ir_only"], 2),
+                fmt_interval(learned["mse"], 2),
+                fmt_interval(learned["difference"], 2, signed=True),
+                _count(learned["better"], learned["n"]),
+                "—" if true is None else fmt_interval(true["difference"], 2, signed=True),
+                claim_verdict(learned["difference"]),
+            ]
+        )
     return header, rows
 
 
@@ -469,8 +567,12 @@ def thesis_rules_rows(seeds=20, rows=None, executor=None) -> dict:
     for name in rows:
         if name not in by_name:
             raise ValueError(f"Table 6.1 has no row {name!r}; expected one of {', '.join(by_name)}")
-        res = sweep(ExperimentTask(by_name[name], {"fusion": THESIS_RULES["fusion"], "estimate": THESIS_RULES["estimate"]}), seed_list,
-                    executor=executor, metrics=["mse", "max_error"])
+        res = sweep(
+            ExperimentTask(by_name[name], {"fusion": THESIS_RULES["fusion"], "estimate": THESIS_RULES["estimate"]}),
+            seed_list,
+            executor=executor,
+            metrics=["mse", "max_error"],
+        )
         out[name] = {"summary": res.summary, "values": {m: res.values(m).tolist() for m in ("mse", "max_error")}}
     return out
 
@@ -523,8 +625,11 @@ def nees_rows(seeds=20, executor=None) -> dict:
         out[method] = {}
         for exp in get_table("6.1"):
             res = sweep(CloudNeesTask(method, exp.sensors), seed_list, executor=executor, metrics=["mse", "max_error", "distinct"])
-            out[method][exp.name] = {"pose": nees_consistency(res.rows, "nees"), "position": nees_consistency(res.rows, "nees_position"),
-                                     **{k: res.summary[k] for k in ("mse", "max_error", "distinct")}}
+            out[method][exp.name] = {
+                "pose": nees_consistency(res.rows, "nees"),
+                "position": nees_consistency(res.rows, "nees_position"),
+                **{k: res.summary[k] for k in ("mse", "max_error", "distinct")},
+            }
     return out
 
 
@@ -541,16 +646,36 @@ def nees_table(nees: dict):
     (over-confident); the same for the position alone (expected 2); and the
     fewest distinct particles a cloud kept (the median over seeds).
     """
-    header = ["configuration", "filter", "MSE (in²)", "NEES of the pose (expected 3)", "steps inside the 95% band", "steps above it",
-              "NEES of the position (expected 2)", "steps inside", "fewest distinct particles (median)"]
+    header = [
+        "configuration",
+        "filter",
+        "MSE (in²)",
+        "NEES of the pose (expected 3)",
+        "steps inside the 95% band",
+        "steps above it",
+        "NEES of the position (expected 2)",
+        "steps inside",
+        "fewest distinct particles (median)",
+    ]
     rows = []
     labels = {k: v["mse"].row for k, v in tv.TABLES["6.1"].items()}
     for name in tv.TABLES["6.1"]:
         for method, label in NEES_FILTERS.items():
             r = nees[method][name]
             pose, pos = r["pose"], r["position"]
-            rows.append([labels[name], label, fmt_interval(r["mse"], 2), _nees_cell(pose.overall), f"{100 * pose.inside:.0f}%", f"{100 * pose.above:.0f}%",
-                         _nees_cell(pos.overall), f"{100 * pos.inside:.0f}%", f"{r['distinct']['median']:.0f}"])
+            rows.append(
+                [
+                    labels[name],
+                    label,
+                    fmt_interval(r["mse"], 2),
+                    _nees_cell(pose.overall),
+                    f"{100 * pose.inside:.0f}%",
+                    f"{100 * pose.above:.0f}%",
+                    _nees_cell(pos.overall),
+                    f"{100 * pos.inside:.0f}%",
+                    f"{r['distinct']['median']:.0f}",
+                ]
+            )
     return header, rows
 
 
@@ -590,8 +715,9 @@ def run_weight_side(seeds=20, executor=None) -> dict:
     """:func:`weight_side` of this library: Table 6.1, C.2 and the FastSLAM kidnap on ``seeds``."""
     from msslam_teach.experiments.slam_runs import kidnap_trials, table
 
-    return weight_side({"6.1": table("6.1", seeds, executor=executor), "C.2": table("C.2", seeds, executor=executor),
-                        "slam_kidnap": kidnap_trials(seeds, executor=executor)})
+    return weight_side(
+        {"6.1": table("6.1", seeds, executor=executor), "C.2": table("C.2", seeds, executor=executor), "slam_kidnap": kidnap_trials(seeds, executor=executor)}
+    )
 
 
 _SIDE_SCRIPT = """
@@ -651,9 +777,16 @@ def record_weight_comparison(before_checkout, path=WEIGHT_RECORD, seeds=20, afte
     roots = {"before": Path(before_checkout).resolve(), "after": Path(after_checkout).resolve()}
     where = {side: _checkout_commit(root) for side, root in roots.items()}
     each = str(max(1, int(workers) // 2))
-    procs = {side: subprocess.Popen([sys.executable, "-c", _SIDE_SCRIPT, json.dumps(seeds), each], stdout=subprocess.PIPE, cwd=str(root),
-                                    env={**os.environ, "PYTHONPATH": str(root)}, text=True)
-             for side, root in roots.items()}
+    procs = {
+        side: subprocess.Popen(
+            [sys.executable, "-c", _SIDE_SCRIPT, json.dumps(seeds), each],
+            stdout=subprocess.PIPE,
+            cwd=str(root),
+            env={**os.environ, "PYTHONPATH": str(root)},
+            text=True,
+        )
+        for side, root in roots.items()
+    }
     sides = {}
     for side, proc in procs.items():
         out, _ = proc.communicate()
@@ -663,10 +796,14 @@ def record_weight_comparison(before_checkout, path=WEIGHT_RECORD, seeds=20, afte
         if not Path(results["file"]).resolve().is_relative_to(roots[side]):
             raise RuntimeError(f"the {side} side imported the library from {results['file']}, not from {roots[side]}")
         sides[side] = weight_side(results)
-    weights = {"before": "exp(-nu^T S^-1 nu / 2); an unexplained observation exp(-gate/2)",
-               "after": "N(nu; 0, S) = |2 pi S|^(-1/2) exp(-nu^T S^-1 nu / 2); an unexplained observation exp(-gate/2) |2 pi R|^(-1/2)"}
-    record = {"what": "FastSLAM's landmark weight without (before) and with (after) its Gaussian normaliser: per seed, MSE in in², errors in in",
-              **{side: {"weight": weights[side], **where[side], **sides[side]} for side in ("before", "after")}}
+    weights = {
+        "before": "exp(-nu^T S^-1 nu / 2); an unexplained observation exp(-gate/2)",
+        "after": "N(nu; 0, S) = |2 pi S|^(-1/2) exp(-nu^T S^-1 nu / 2); an unexplained observation exp(-gate/2) |2 pi R|^(-1/2)",
+    }
+    record = {
+        "what": "FastSLAM's landmark weight without (before) and with (after) its Gaussian normaliser: per seed, MSE in in², errors in in",
+        **{side: {"weight": weights[side], **where[side], **sides[side]} for side in ("before", "after")},
+    }
     Path(path).write_text(json.dumps(record, indent=1) + "\n")
     return Path(path)
 
@@ -700,9 +837,16 @@ def weight_table(record: dict, name: str = "6.1"):
     for row in record["after"][name]:
         b, a = np.asarray(record["before"][name][row][metric]), np.asarray(record["after"][name][row][metric])
         d = paired_difference(a, b)
-        rows.append([labels.get(row, row), fmt_interval(summarize(b), 2), fmt_interval(summarize(a), 2),
-                     "0 (the same runs)" if np.array_equal(a, b) else fmt_interval(d, 2, signed=True),
-                     _count(int(np.sum(a < b)), a.size), _count(int(np.sum(a == b)), a.size)])
+        rows.append(
+            [
+                labels.get(row, row),
+                fmt_interval(summarize(b), 2),
+                fmt_interval(summarize(a), 2),
+                "0 (the same runs)" if np.array_equal(a, b) else fmt_interval(d, 2, signed=True),
+                _count(int(np.sum(a < b)), a.size),
+                _count(int(np.sum(a == b)), a.size),
+            ]
+        )
     return header, rows
 
 
@@ -796,10 +940,13 @@ def compute(seeds: int = 20, joist_seeds: int = 1, learned_seeds: int = 1, execu
 
         return job
 
-    jobs = [("learned_map", timed("learned_map", compare_rerun_designs, seeds=range(int(learned_seeds)), designs=(RerunDesign(),),
-                                  drives=("same", "new"), executor=pool))]
-    jobs += [(f"joist {fig}", timed(f"joist {fig}", sweep, JoistAccuracyTask(fig), figure_seeds(fig, joist_seeds), executor=pool))
-             for fig in JOIST_FIGURES]
+    jobs = [
+        (
+            "learned_map",
+            timed("learned_map", compare_rerun_designs, seeds=range(int(learned_seeds)), designs=(RerunDesign(),), drives=("same", "new"), executor=pool),
+        )
+    ]
+    jobs += [(f"joist {fig}", timed(f"joist {fig}", sweep, JoistAccuracyTask(fig), figure_seeds(fig, joist_seeds), executor=pool)) for fig in JOIST_FIGURES]
     jobs += [
         ("6.1", timed("6.1", table, "6.1", n, executor=pool)),
         ("thesis_rules", timed("thesis_rules", thesis_rules_rows, n, rows=THESIS_RULES_ROWS, executor=pool)),
@@ -827,12 +974,51 @@ def compute(seeds: int = 20, joist_seeds: int = 1, learned_seeds: int = 1, execu
     out["joist_cpu_seconds"] = {k.removeprefix("joist "): float(np.sum(v.values("cpu_seconds"))) for k, v in done.items() if k.startswith("joist ")}
     seconds["total"] = time.perf_counter() - t0
     out["seconds"] = seconds
-    out["config"] = {"seeds": n, "joist_seeds": int(joist_seeds), "learned_seeds": int(learned_seeds), "workers": int(workers),
-                     "drift_steps": route_steps - FAIL_STEP}
+    out["config"] = {
+        "seeds": n,
+        "joist_seeds": int(joist_seeds),
+        "learned_seeds": int(learned_seeds),
+        "workers": int(workers),
+        "drift_steps": route_steps - FAIL_STEP,
+    }
     return out
 
 
-__all__ = ["NEES_FILTERS", "WEIGHT_RECORD", "load_weight_record", "nees_rows", "nees_table", "record_weight_comparison", "run_weight_side", "weight_side",
-           "weight_table", "JOIST_FIGURES", "THESIS_RULES", "THESIS_RULES_ROWS", "DriftTask", "JoistAccuracyTask", "c2_ratio", "c2_table", "claim_difference", "claim_verdict",
-           "claims_table", "compute", "error_table", "rules_table", "fmt", "fmt_interval", "html_table", "in_interval", "joist_differences", "joist_readings", "joist_score",
-           "figure_seeds", "joist_table", "joist_verdict", "learned_map_table", "recovery_table", "seeds_below", "thesis_rules_rows"]
+__all__ = [
+    "NEES_FILTERS",
+    "WEIGHT_RECORD",
+    "load_weight_record",
+    "nees_rows",
+    "nees_table",
+    "record_weight_comparison",
+    "run_weight_side",
+    "weight_side",
+    "weight_table",
+    "JOIST_FIGURES",
+    "THESIS_RULES",
+    "THESIS_RULES_ROWS",
+    "DriftTask",
+    "JoistAccuracyTask",
+    "c2_ratio",
+    "c2_table",
+    "claim_difference",
+    "claim_verdict",
+    "claims_table",
+    "compute",
+    "error_table",
+    "rules_table",
+    "fmt",
+    "fmt_interval",
+    "html_table",
+    "in_interval",
+    "joist_differences",
+    "joist_readings",
+    "joist_score",
+    "figure_seeds",
+    "joist_table",
+    "joist_verdict",
+    "learned_map_table",
+    "recovery_table",
+    "seeds_below",
+    "thesis_rules_rows",
+]

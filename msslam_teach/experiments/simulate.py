@@ -72,8 +72,16 @@ class PreparedRun:
         return {"map": self.world.to_dict(), "config": self.config.to_dict(), "seed": int(self.seed), "sensors": list(self.sensors)}
 
 
-def prepare_run(map="default", sensors=("ir", "joist", "light"), seed=0, method="deadreckoning", noise: NoiseConfig | None = None,
-                failures=None, kidnap=None, method_options=None) -> PreparedRun:
+def prepare_run(
+    map="default",
+    sensors=("ir", "joist", "light"),
+    seed=0,
+    method="deadreckoning",
+    noise: NoiseConfig | None = None,
+    failures=None,
+    kidnap=None,
+    method_options=None,
+) -> PreparedRun:
     """Build the map, the simulator and the method of a run, checking every setting; no step is run.
 
     A ``ValueError`` from here is about the settings; the command line
@@ -103,8 +111,19 @@ def run_prepared(prepared: PreparedRun, log_path=None, recorder=None, progress=F
     return result
 
 
-def simulate_run(map="default", sensors=("ir", "joist", "light"), seed=0, method="deadreckoning", noise: NoiseConfig | None = None,
-                 failures=None, kidnap=None, log_path=None, recorder=None, progress=False, method_options=None) -> RunResult:
+def simulate_run(
+    map="default",
+    sensors=("ir", "joist", "light"),
+    seed=0,
+    method="deadreckoning",
+    noise: NoiseConfig | None = None,
+    failures=None,
+    kidnap=None,
+    log_path=None,
+    recorder=None,
+    progress=False,
+    method_options=None,
+) -> RunResult:
     """Simulate the map's route and run ``method`` on it.
 
     Parameters

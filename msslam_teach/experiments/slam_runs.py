@@ -74,9 +74,19 @@ class SlamRun:
         return self.result.truth
 
 
-def run_slam(experiment: SlamExperiment, seed: int = 0, particles: int = 100, fusion: str = DEFAULT_FUSION, map="default",
-             noise: NoiseConfig | None = None, recorder=None, progress: bool = False, kidnap_config: FeatureMissConfig | None = None,
-             hooks=None, **options) -> SlamRun:
+def run_slam(
+    experiment: SlamExperiment,
+    seed: int = 0,
+    particles: int = 100,
+    fusion: str = DEFAULT_FUSION,
+    map="default",
+    noise: NoiseConfig | None = None,
+    recorder=None,
+    progress: bool = False,
+    kidnap_config: FeatureMissConfig | None = None,
+    hooks=None,
+    **options,
+) -> SlamRun:
     """Run one experiment on one seed.
 
     Parameters
@@ -108,8 +118,18 @@ def run_slam(experiment: SlamExperiment, seed: int = 0, particles: int = 100, fu
     """
     noise = noise or NoiseConfig()
     opts, monitor = fastslam_options(experiment, particles, fusion, noise, recorder, kidnap_config, hooks, **options)
-    result = simulate_run(map, experiment.sensors, seed, "slam", noise=noise, failures=dict(experiment.failures), kidnap=experiment.kidnap,
-                          recorder=recorder, progress=progress, method_options=opts)
+    result = simulate_run(
+        map,
+        experiment.sensors,
+        seed,
+        "slam",
+        noise=noise,
+        failures=dict(experiment.failures),
+        kidnap=experiment.kidnap,
+        recorder=recorder,
+        progress=progress,
+        method_options=opts,
+    )
     metrics = score_run(experiment, result.estimates, result.truth, result.metrics, monitor)
     return SlamRun(experiment, int(seed), result, metrics, result.extras["algorithm"], monitor)
 
@@ -120,8 +140,17 @@ def _task(experiment, particles, fusion, map="default", noise=None, options=None
     return ExperimentTask(experiment, opts)
 
 
-def table(name: str, seeds=20, particles: int = 100, fusion: str = DEFAULT_FUSION, map="default", noise: NoiseConfig | None = None,
-          executor=None, progress: bool = False, **options) -> dict:
+def table(
+    name: str,
+    seeds=20,
+    particles: int = 100,
+    fusion: str = DEFAULT_FUSION,
+    map="default",
+    noise: NoiseConfig | None = None,
+    executor=None,
+    progress: bool = False,
+    **options,
+) -> dict:
     """Reproduce thesis table ``name`` over many seeds.
 
     Parameters
@@ -182,15 +211,30 @@ def table(name: str, seeds=20, particles: int = 100, fusion: str = DEFAULT_FUSIO
             d.update({"a": a, "b": b, "metric": metric, "ratio": float(vb / va) if va > 0 else float("inf")})
             comparisons.append(d)
     return {
-        "config": {"table": name, "seeds": seed_list, "particles": int(particles), "fusion": fusion, "map": map if isinstance(map, str) else getattr(map, "name", "custom"),
-                   "estimate": options.get("estimate", DEFAULT_ESTIMATE), "failure_step": FAIL_STEP if name == "C.2" else None},
+        "config": {
+            "table": name,
+            "seeds": seed_list,
+            "particles": int(particles),
+            "fusion": fusion,
+            "map": map if isinstance(map, str) else getattr(map, "name", "custom"),
+            "estimate": options.get("estimate", DEFAULT_ESTIMATE),
+            "failure_step": FAIL_STEP if name == "C.2" else None,
+        },
         "rows": out_rows,
         "comparisons": comparisons,
     }
 
 
-def kidnap_trials(seeds=20, particles: int = 100, fusion: str = DEFAULT_FUSION, kidnap=KIDNAP, kidnap_config: FeatureMissConfig | None = None,
-                  executor=None, progress: bool = False, **options) -> dict:
+def kidnap_trials(
+    seeds=20,
+    particles: int = 100,
+    fusion: str = DEFAULT_FUSION,
+    kidnap=KIDNAP,
+    kidnap_config: FeatureMissConfig | None = None,
+    executor=None,
+    progress: bool = False,
+    **options,
+) -> dict:
     """Fig. C.3 over many seeds: how often is the kidnapping detected and recovered from?
 
     Returns
@@ -210,8 +254,13 @@ def kidnap_trials(seeds=20, particles: int = 100, fusion: str = DEFAULT_FUSION, 
     rows = res.rows
     rec = [r for r in rows if r["recovered"]]
     out = {
-        "config": {"kidnap": list(kidnap), "seeds": seed_list, "particles": int(particles), "fusion": fusion,
-                   "resampling": getattr(options.get("resampling"), "mode", "every")},
+        "config": {
+            "kidnap": list(kidnap),
+            "seeds": seed_list,
+            "particles": int(particles),
+            "fusion": fusion,
+            "resampling": getattr(options.get("resampling"), "mode", "every"),
+        },
         "seeds": len(rows),
         "detected": int(sum(bool(r["detected"]) for r in rows)),
         "recovered": int(len(rec)),
@@ -234,8 +283,13 @@ def ekf_comparison(seeds=10, executor=None, progress: bool = False, **fastslam) 
         per-seed MSEs, and the paired difference ``fastslam - ekf_slam``.
     """
     seed_list = sweep_seeds(seeds)  # checked against MAX_SEEDS before any list is built
-    fs = sweep(SimulationTask(sensors=("ir",), method="slam", method_options=dict(fastslam)), seed_list, executor=executor, progress=progress,
-               metrics=["mse", "max_error"])
+    fs = sweep(
+        SimulationTask(sensors=("ir",), method="slam", method_options=dict(fastslam)),
+        seed_list,
+        executor=executor,
+        progress=progress,
+        metrics=["mse", "max_error"],
+    )
     ekf = sweep(SimulationTask(sensors=("ir",), method="ekf_slam"), seed_list, executor=executor, progress=progress, metrics=["mse", "max_error"])
     return {
         "seeds": seed_list,
@@ -246,7 +300,9 @@ def ekf_comparison(seeds=10, executor=None, progress: bool = False, **fastslam) 
     }
 
 
-def failure_sweep(fail_steps=(16, 24, 32, 40), seeds=20, particles: int = 100, fusion: str = DEFAULT_FUSION, executor=None, progress: bool = False, **options) -> dict:
+def failure_sweep(
+    fail_steps=(16, 24, 32, 40), seeds=20, particles: int = 100, fusion: str = DEFAULT_FUSION, executor=None, progress: bool = False, **options
+) -> dict:
     """Table C.2 for several failure steps: how much do joist and light save, depending on when the IR fails?
 
     Returns
@@ -261,8 +317,13 @@ def failure_sweep(fail_steps=(16, 24, 32, 40), seeds=20, particles: int = 100, f
         rows = {}
         for name, sensors in (("distance", ("ir",)), ("all", ("ir", "joist", "light"))):
             exp = SlamExperiment(name, name, sensors, failures={"ir": (int(step), None)})
-            rows[name] = sweep(_task(exp, particles, fusion, options=dict(options)), seed_list, executor=executor, progress=progress,
-                               metrics=["mse_before", "mse_after", "max_after"])
+            rows[name] = sweep(
+                _task(exp, particles, fusion, options=dict(options)),
+                seed_list,
+                executor=executor,
+                progress=progress,
+                metrics=["mse_before", "mse_after", "max_after"],
+            )
         d, a = rows["distance"].values("mse_after"), rows["all"].values("mse_after")
         out[int(step)] = {
             "distance": rows["distance"].summary["mse_after"],
@@ -274,8 +335,9 @@ def failure_sweep(fail_steps=(16, 24, 32, 40), seeds=20, particles: int = 100, f
     return out
 
 
-def compare_rerun_designs(seeds=DEVELOPMENT_SEEDS, designs=DEVELOPMENT_DESIGNS, drives=("new",), true_map: bool = True,
-                          executor=None, progress: bool = False, **task_options) -> dict:
+def compare_rerun_designs(
+    seeds=DEVELOPMENT_SEEDS, designs=DEVELOPMENT_DESIGNS, drives=("new",), true_map: bool = True, executor=None, progress: bool = False, **task_options
+) -> dict:
     """The §6.3 development table: each rerun design's MSE against IR only's, paired by seed.
 
     Chapter 7 chooses the learned map's floor with it on
@@ -329,8 +391,13 @@ def record_development_runs(path=DEVELOPMENT_RECORD, seeds=DEVELOPMENT_SEEDS, ex
     """
     task = development_task()
     res = sweep(task, list(seeds), executor=executor, progress=progress)
-    record = {"what": "chapter 7 (§6.3) development runs: RerunComparison per seed, MSE in in²",
-              "designs": [d.key for d in task.designs], "drives": list(task.drives), "seeds": list(res.seeds), "rows": res.rows}
+    record = {
+        "what": "chapter 7 (§6.3) development runs: RerunComparison per seed, MSE in in²",
+        "designs": [d.key for d in task.designs],
+        "drives": list(task.drives),
+        "seeds": list(res.seeds),
+        "rows": res.rows,
+    }
     Path(path).write_text(json.dumps(record, indent=1) + "\n")
     return Path(path)
 
@@ -357,9 +424,14 @@ def record_fig613_runs(path=FIG613_RECORD, seeds=FIG613_SEEDS, executor=None, pr
     task = fig613_task()
     library = _library_commit()  # when the runs start
     res = sweep(task, list(seeds), executor=executor, progress=progress, label="Fig. 6.13")
-    record = {"what": "chapter 7 Fig. 6.13 runs on the reported seeds: RerunComparison per seed, MSE in in²",
-              "designs": [d.key for d in task.designs], "drives": list(task.drives), "seeds": list(res.seeds), **library,
-              "rows": res.rows}
+    record = {
+        "what": "chapter 7 Fig. 6.13 runs on the reported seeds: RerunComparison per seed, MSE in in²",
+        "designs": [d.key for d in task.designs],
+        "drives": list(task.drives),
+        "seeds": list(res.seeds),
+        **library,
+        "rows": res.rows,
+    }
     Path(path).write_text(json.dumps(record, indent=1) + "\n")
     return Path(path)
 

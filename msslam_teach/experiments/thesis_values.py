@@ -155,6 +155,7 @@ def c2_ratio() -> float:
 
 # --- what the thesis concludes from Table 6.1 (§6.2) and Table C.2 (App. C.3.2) -----------------------------
 
+
 @dataclass(frozen=True)
 class Claim:
     """A conclusion the thesis draws from a table: configuration ``better`` has a lower error than ``worse``.
@@ -177,17 +178,29 @@ class Claim:
 CLAIMS = (
     Claim("6.1", "distance+joist", "distance", "mse", "this error can be further reduced by incorporating a joist sensor", "§6.2"),
     Claim("6.1", "all", "distance+joist", "mse", "The error can be further reduced by incorporating both the joist sensor and light sensor.", "§6.2"),
-    Claim("6.1", "joist", "none", "mse", "using joist sensor or light sensor alone results in improved performance when compared to not having any sensors",
-          "§6.2"),
-    Claim("6.1", "light", "none", "mse", "using joist sensor or light sensor alone results in improved performance when compared to not having any sensors",
-          "§6.2"),
-    Claim("C.2", "all", "distance", "mse_after", "the system did have reduced performance but was still capable of tracking its location",
-          "App. C.3.2"),
+    Claim(
+        "6.1",
+        "joist",
+        "none",
+        "mse",
+        "using joist sensor or light sensor alone results in improved performance when compared to not having any sensors",
+        "§6.2",
+    ),
+    Claim(
+        "6.1",
+        "light",
+        "none",
+        "mse",
+        "using joist sensor or light sensor alone results in improved performance when compared to not having any sensors",
+        "§6.2",
+    ),
+    Claim("C.2", "all", "distance", "mse_after", "the system did have reduced performance but was still capable of tracking its location", "App. C.3.2"),
 )
 """The thesis' conclusions that two rows of its tables compare, in the order of its text."""
 
 
 # --- Ch. 4: what the joist network learned (Figs. 4.5–4.23), in the thesis' words -------------------------
+
 
 def _fig(number, page, section, verdict, quote):
     return ThesisValue(f"Fig. {number}", page, section, quote=quote, verdict=verdict)
@@ -206,8 +219,7 @@ JOIST_FIGURES = {
     "4.17": _fig("4.17", 82, "§4.3.3.1", "learned", "a much more pronounced indication of where the joists are located"),
     "4.19": _fig("4.19", 84, "§4.3.3.2", "partly", "The vertical bands show some knowledge of the joist positions."),
     "4.21": _fig("4.21", 86, "§4.3.3.3", "partly", "The dark vertical bands show some knowledge of the location of the floor joists."),
-    "4.23": _fig("4.23", 88, "§4.3.4", "partly",
-                 "good indication of the location of the 3 right most joists and some indication of the middle left joist"),
+    "4.23": _fig("4.23", 88, "§4.3.4", "partly", "good indication of the location of the 3 right most joists and some indication of the middle left joist"),
 }
 """Figure → what the thesis says its learned map shows. Figs. 4.12 and 4.13 are two runs of one
 experiment (binary encoding, rotated map): "Consecutive runs of the binary test resulted in very
@@ -215,8 +227,16 @@ different results" (§4.3.2.2)."""
 
 # --- Ch. 5, App. C, Ch. 6: runs the thesis shows as pictures ------------------------------------------------
 
-UNKNOWN_START = ThesisValue("Fig. 5.14", 112, "§5.2.2.3", value=20.0, unit="steps", text="20",
-                            quote="After 20 steps, the particles begin to converge on the robot’s location", verdict="converged")
+UNKNOWN_START = ThesisValue(
+    "Fig. 5.14",
+    112,
+    "§5.2.2.3",
+    value=20.0,
+    unit="steps",
+    text="20",
+    quote="After 20 steps, the particles begin to converge on the robot’s location",
+    verdict="converged",
+)
 """The particle filter from an unknown start (Fig. 5.14 is the cloud after 20 steps, p. 112)."""
 
 UNKNOWN_START_END = ThesisValue("Fig. 5.15", 113, "§5.2.2.3", quote="the particles have completely converged on the solution", verdict="converged")
@@ -227,8 +247,14 @@ KIDNAP_RECOVERY = ThesisValue("Fig. C.3", 188, "App. C.3.3", quote="The particle
 LEARNED_MAP = ThesisValue("Fig. 6.13", 140, "§6.3", quote="Which demonstrates an error reduction from the IR only experiment above.", verdict="improved")
 """FastSLAM with the IR sensor and the joist map learned during an IR-only run (the thesis gives no number)."""
 
-FIGURES = {"unknown_start": UNKNOWN_START, "unknown_start_end": UNKNOWN_START_END, "kidnap": KIDNAP,
-           "kidnap_recovery": KIDNAP_RECOVERY, "learned_map": LEARNED_MAP, **{f"joist {k}": v for k, v in JOIST_FIGURES.items()}}
+FIGURES = {
+    "unknown_start": UNKNOWN_START,
+    "unknown_start_end": UNKNOWN_START_END,
+    "kidnap": KIDNAP,
+    "kidnap_recovery": KIDNAP_RECOVERY,
+    "learned_map": LEARNED_MAP,
+    **{f"joist {k}": v for k, v in JOIST_FIGURES.items()},
+}
 """Every figure entry by a short key (the joist figures as ``"joist 4.7"``)."""
 
 
@@ -238,5 +264,20 @@ def all_values() -> list:
     return cells + list(FIGURES.values())
 
 
-__all__ = ["CLAIMS", "C_2_ROWS", "Claim", "FIGURES", "JOIST_FIGURES", "KIDNAP", "KIDNAP_RECOVERY", "LEARNED_MAP", "TABLES", "ThesisValue",
-           "UNKNOWN_START", "UNKNOWN_START_END", "all_values", "c2_ratio", "table_value"]
+__all__ = [
+    "CLAIMS",
+    "C_2_ROWS",
+    "Claim",
+    "FIGURES",
+    "JOIST_FIGURES",
+    "KIDNAP",
+    "KIDNAP_RECOVERY",
+    "LEARNED_MAP",
+    "TABLES",
+    "ThesisValue",
+    "UNKNOWN_START",
+    "UNKNOWN_START_END",
+    "all_values",
+    "c2_ratio",
+    "table_value",
+]

@@ -195,10 +195,10 @@ def parse_frame(line: bytes) -> Frame | None:
     if any(b < 0x20 or b > 0x7E for b in content):
         raise FrameError(ERR_FRAME, seq, "non-printable byte in the line")
     star = content.find(b"*")
-    if star < 0 or len(content) != star + 3 or any(c not in _HEX for c in content[star + 1:]):
+    if star < 0 or len(content) != star + 3 or any(c not in _HEX for c in content[star + 1 :]):
         raise FrameError(ERR_FRAME, seq, "the line must end in '*' and two upper-case hex digits")
     body = content[:star]
-    crc = int(content[star + 1:], 16)
+    crc = int(content[star + 1 :], 16)
     if crc8(body) != crc:
         raise FrameError(ERR_CRC, seq, f"CRC {crc:02X} sent, {crc8(body):02X} computed")
     tokens = body.split(b" ")
@@ -210,6 +210,7 @@ def parse_frame(line: bytes) -> Frame | None:
 
 
 # -- commands (what the robot receives) -------------------------------------
+
 
 @dataclass(frozen=True)
 class Command:
@@ -280,6 +281,7 @@ def encode_command(seq: int, name: str, *args) -> bytes:
 
 # -- replies (what the host receives) ---------------------------------------
 
+
 @dataclass(frozen=True)
 class Reply:
     """A reply frame: ``kind`` is ``OK``, ``ERR`` or ``DATA``.
@@ -335,7 +337,7 @@ def encode_scan(seq: int, scan: Scan, t_ms: int, sensors=SCAN_SENSORS) -> list:
             tenths = np.where(np.isfinite(rs), np.clip(np.round(rs * 10.0), 0, 9999), -1).astype(int)
             n = len(tenths)
             for first in range(0, n, IR_PER_LINE):
-                chunk = tenths[first:first + IR_PER_LINE]
+                chunk = tenths[first : first + IR_PER_LINE]
                 lines.append(encode_frame(seq, "DATA", "ir", t, str(first), str(n), *map(str, chunk.tolist())))
         elif reading.sensor in ("joist", "light", "compass"):
             lines.append(encode_frame(seq, "DATA", reading.sensor, t, format_number(reading.data, 4 if reading.sensor == "joist" else 5)))
@@ -388,7 +390,7 @@ def decode_scan(data: list, fov: float = np.pi, max_range: float = 100.0) -> Sca
         n, t_ms = ir_meta
         tenths = np.full(n, -2, dtype=int)
         for first, ranges in ir_pieces.items():
-            tenths[first:first + len(ranges)] = ranges
+            tenths[first : first + len(ranges)] = ranges
         if (tenths == -2).any():
             raise ValueError(f"DATA ir is missing {(tenths == -2).sum()} of {n} beams")
         ranges = np.where(tenths >= 0, tenths / 10.0, np.inf)

@@ -135,9 +135,21 @@ class SerialRobot(RobotSource):
         The robot's name from the PING handshake.
     """
 
-    def __init__(self, port_or_url: str, baudrate: int = 115200, timeout: float = 1.0, retries: int = 5, log=None,
-                 log_header: dict | None = None, handshake_timeout: float = 5.0, ir_fov: float = math.pi,
-                 ir_max_range: float = 100.0, first_seq: int | None = None, busy_timeout: float = 60.0, exclusive: bool = True):
+    def __init__(
+        self,
+        port_or_url: str,
+        baudrate: int = 115200,
+        timeout: float = 1.0,
+        retries: int = 5,
+        log=None,
+        log_header: dict | None = None,
+        handshake_timeout: float = 5.0,
+        ir_fov: float = math.pi,
+        ir_max_range: float = 100.0,
+        first_seq: int | None = None,
+        busy_timeout: float = 60.0,
+        exclusive: bool = True,
+    ):
         if not isinstance(port_or_url, str) or not port_or_url:
             raise ValueError(f"port_or_url must be a port name or URL, got {port_or_url!r}")
         for label, v in (("timeout", timeout), ("handshake_timeout", handshake_timeout), ("busy_timeout", busy_timeout)):
@@ -184,8 +196,8 @@ class SerialRobot(RobotSource):
         while True:
             nl = self._buf.find(b"\n")
             if nl >= 0:
-                line = bytes(self._buf[:nl + 1])
-                del self._buf[:nl + 1]
+                line = bytes(self._buf[: nl + 1])
+                del self._buf[: nl + 1]
                 return line
             if len(self._buf) > 4096:  # no newline in a long stretch: noise
                 self.stats["bad_lines"] += 1
@@ -258,7 +270,8 @@ class SerialRobot(RobotSource):
                 return result[0], result[1]
         raise NoReplyError(
             f"the robot on '{self.url}' did not answer {name} (seq {seq}) after {tries} tries of {self.timeout:g} s: "
-            "is it switched on, in range and running the msslam firmware?")
+            "is it switched on, in range and running the msslam firmware?"
+        )
 
     def _await(self, seq, name, deadline, data, busy_until):
         """Read until the reply to ``seq``; returns (values, data), "retry" or "busy"."""
@@ -333,7 +346,8 @@ class SerialRobot(RobotSource):
         except NoReplyError:
             raise NoReplyError(
                 f"no robot answered PING on '{self.url}' within {tries * self.timeout:g} s: is it switched on, "
-                "paired and flashed with the msslam firmware (make -C firmware upload)?") from None
+                "paired and flashed with the msslam firmware (make -C firmware upload)?"
+            ) from None
         if len(values) < 2 or values[0] != str(PROTOCOL_VERSION):
             raise ProtocolMismatchError(f"the robot on '{self.url}' speaks protocol {values[0] if values else '?'}, this host speaks {PROTOCOL_VERSION}")
         return values[1]
@@ -343,8 +357,9 @@ class SerialRobot(RobotSource):
         p = self._pending
         if not p and scan is None:
             return
-        control = Control(turn=p.get("turn", 0.0), drive=p.get("drive", 0.0), turn_requested=p.get("turn_requested", 0.0),
-                          drive_requested=p.get("drive_requested", 0.0))
+        control = Control(
+            turn=p.get("turn", 0.0), drive=p.get("drive", 0.0), turn_requested=p.get("turn_requested", 0.0), drive_requested=p.get("drive_requested", 0.0)
+        )
         if self._log is not None:
             self._log.write_step(control, Scan(scan or ()), link=self._exchanges)
         self._pending = {}

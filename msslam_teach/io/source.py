@@ -38,7 +38,7 @@ class RobotSource(ABC):
         """The (turn, drive) requests this source expects to be given, if it has a plan."""
         return None
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 (optional to override: most sources hold nothing)
         """Release whatever the source holds (files, ports)."""
 
     def __enter__(self):

@@ -140,9 +140,19 @@ class VirtualRobot:
         answered from the cache, errors sent, dead-man stops.
     """
 
-    def __init__(self, sim: RobotSource, faults: LinkFaults | None = None,
-                 name="virtual", time_scale=0.0, drive_speed=6.0, turn_speed=1.0, boot_seconds=0.0, turn_gain=1.0, drive_gain=1.0,
-                 clock=time.monotonic):
+    def __init__(
+        self,
+        sim: RobotSource,
+        faults: LinkFaults | None = None,
+        name="virtual",
+        time_scale=0.0,
+        drive_speed=6.0,
+        turn_speed=1.0,
+        boot_seconds=0.0,
+        turn_gain=1.0,
+        drive_gain=1.0,
+        clock=time.monotonic,
+    ):
         if not isinstance(sim, RobotSource):
             raise ValueError(f"VirtualRobot needs the robot it drives (a RobotSource such as Simulator(world, seed=0)), got {type(sim).__name__}")
         checks.non_negative("time_scale", time_scale)

@@ -135,8 +135,10 @@ def hard_iron_offset(mx, my, min_coverage: float = np.pi) -> CircleFit:
     """
     fit = fit_circle(mx, my)
     if fit.coverage < min_coverage:
-        raise ValueError(f"the rotation covers only {np.degrees(fit.coverage):.0f}° of the circle; turn at least "
-                         f"{np.degrees(min_coverage):.0f}° in place for a reliable offset")
+        raise ValueError(
+            f"the rotation covers only {np.degrees(fit.coverage):.0f}° of the circle; turn at least "
+            f"{np.degrees(min_coverage):.0f}° in place for a reliable offset"
+        )
     return fit
 
 

@@ -224,8 +224,13 @@ def grade_square(controller, seeds=(0, 1, 2), side: float = 30.0, link: bool = F
         away = np.flatnonzero(np.hypot(path[:, 0] - x0, path[:, 1] - y0) > side / 2)
         d[: (away[0] if away.size else len(path)), 3] = np.inf
         miss = d.min(axis=0)
-        out.append({"error": float(np.hypot(path[-1, 0] - x0, path[-1, 1] - y0)),
-                    "corner_miss": float(np.max(np.where(np.isfinite(miss), miss, side))), "commands": tracked.commands})
+        out.append(
+            {
+                "error": float(np.hypot(path[-1, 0] - x0, path[-1, 1] - y0)),
+                "corner_miss": float(np.max(np.where(np.isfinite(miss), miss, side))),
+                "commands": tracked.commands,
+            }
+        )
     return out
 
 
@@ -264,16 +269,19 @@ def grade_joist_follow(controller, seeds=(0, 1, 2), budget: int = 240, link: boo
             path = np.asarray(tracked.path)
         finally:
             cleanup()
-        out.append({
-            "progress": float(path[-1, 0] - path[0, 0]),
-            "on_joist": float(np.mean(np.abs(path[:, 1] - 10.0) <= 3.0)),
-            "commands": min(tracked.commands, tracked.budget),
-        })
+        out.append(
+            {
+                "progress": float(path[-1, 0] - path[0, 0]),
+                "on_joist": float(np.mean(np.abs(path[:, 1] - 10.0) <= 3.0)),
+                "commands": min(tracked.commands, tracked.budget),
+            }
+        )
     return out
 
 
-def grade_exploration(controller, n_corners: int = 5, seeds=(0, 1), tolerance: float = 8.0, budget: int = 400,
-                      link: bool = False, conditions=None) -> list[dict]:
+def grade_exploration(
+    controller, n_corners: int = 5, seeds=(0, 1), tolerance: float = 8.0, budget: int = 400, link: bool = False, conditions=None
+) -> list[dict]:
     """Run ``controller(robot, world, n_corners)`` in the default room and check
     the corners it reports.
 
@@ -299,12 +307,14 @@ def grade_exploration(controller, n_corners: int = 5, seeds=(0, 1), tolerance: f
             cleanup()
         d = np.hypot(found[:, None, 0] - world.corners[None, :, 0], found[:, None, 1] - world.corners[None, :, 1])
         near = d <= tolerance
-        out.append({
-            "reported": int(len(found)),
-            "matched": int(near.any(axis=0).sum()),
-            "false": int((~near.any(axis=1)).sum()),
-            "scans": tracked.scans,
-        })
+        out.append(
+            {
+                "reported": int(len(found)),
+                "matched": int(near.any(axis=0).sum()),
+                "false": int((~near.any(axis=1)).sum()),
+                "scans": tracked.scans,
+            }
+        )
     return out
 
 

@@ -38,6 +38,7 @@ __all__ = [
     "TrainConfig",
     "TrainResult",
     "estimate_joist_angle",
+    "make_encoding",
     "fit_joist_map",
     "grid_centres",
     "lawnmower_path",

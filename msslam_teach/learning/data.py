@@ -95,7 +95,7 @@ class JoistSamples:
         """Network targets on the thesis' scale: ``2 * reading - 1`` (+1 joist, -1 none)."""
         return 2.0 * self.readings - 1.0
 
-    def subset(self, index) -> "JoistSamples":
+    def subset(self, index) -> JoistSamples:
         """The samples at ``index`` (an index array or boolean mask)."""
         index = np.asarray(index)
         return JoistSamples(self.xy[index], self.true_xy[index], self.readings[index], self.size, ordered=False)
@@ -259,4 +259,4 @@ def split_indices(n: int, rng=None, fractions=(0.7, 0.15, 0.15)) -> Split:
     n_val = max(1, int(round(f[1] * n)))
     n_test = max(1, int(round(f[2] * n)))
     n_train = n - n_val - n_test
-    return Split(np.sort(order[:n_train]), np.sort(order[n_train:n_train + n_val]), np.sort(order[n_train + n_val:]))
+    return Split(np.sort(order[:n_train]), np.sort(order[n_train : n_train + n_val]), np.sort(order[n_train + n_val :]))

@@ -264,8 +264,10 @@ class NoJoistRunError(ValueError):
 
     def __init__(self, min_length: float, longest: float):
         self.min_length, self.longest = float(min_length), float(longest)
-        super().__init__(f"no run of consecutive joist hits is at least min_length={min_length:g} in long (longest {longest:.3g} in): "
-                         "the path never follows a joist; give the joist angle instead")
+        super().__init__(
+            f"no run of consecutive joist hits is at least min_length={min_length:g} in long (longest {longest:.3g} in): "
+            "the path never follows a joist; give the joist angle instead"
+        )
 
 
 def estimate_joist_angle(xy, readings, threshold: float = 0.5, min_length: float = 10.0, max_gap: int = 2) -> tuple[float, dict]:

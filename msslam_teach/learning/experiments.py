@@ -175,7 +175,16 @@ EXPERIMENTS: dict[str, JoistExperiment] = {
     "4.21": _fig("4.21", "bin", data="path", sensor_noise=0.5, note="bands visible, little convergence"),
     "4.23": _fig("4.23", "bin1d", data="path", pos_noise=0.5, sensor_noise=0.2, angle="estimate", note="crossed joists found; uncrossed joist missing"),
     # not a thesis figure: the 4.23 noise on the rotated map, lawn-mower data, angle given
-    "4.23-rotated": _fig("4.23-rotated", "bin1d", "rotated", data="path", path="lawnmower", pos_noise=0.5, sensor_noise=0.2, note="(book) 1-D bins on the rotated map: what §4.3.4 proposes them for"),
+    "4.23-rotated": _fig(
+        "4.23-rotated",
+        "bin1d",
+        "rotated",
+        data="path",
+        path="lawnmower",
+        pos_noise=0.5,
+        sensor_noise=0.2,
+        note="(book) 1-D bins on the rotated map: what §4.3.4 proposes them for",
+    ),
 }
 
 
@@ -267,8 +276,14 @@ class JoistRun:
         ``train_seconds``, and ``stopped_early`` (a bool, not summarized)."""
         out = {f"accuracy_{k}": float(v) for k, v in self.accuracy.items() if v is not None}
         out.update({f"baseline_{k}": float(v) for k, v in self.baseline.items()})
-        out.update({"epochs": int(self.train.epochs), "best_epoch": int(self.train.best_epoch), "train_seconds": float(self.train.seconds),
-                    "stopped_early": bool(self.train.stopped_early)})
+        out.update(
+            {
+                "epochs": int(self.train.epochs),
+                "best_epoch": int(self.train.best_epoch),
+                "train_seconds": float(self.train.seconds),
+                "stopped_early": bool(self.train.stopped_early),
+            }
+        )
         return out
 
 

@@ -106,7 +106,9 @@ class LearnedJoistMap:
         return self.predict(pts).reshape(shape)
 
 
-def fit_joist_map(samples: JoistSamples, encoding: Encoding, config: TrainConfig | None = None, split_seed=None, progress: bool = False) -> tuple[LearnedJoistMap, TrainResult, object]:
+def fit_joist_map(
+    samples: JoistSamples, encoding: Encoding, config: TrainConfig | None = None, split_seed=None, progress: bool = False
+) -> tuple[LearnedJoistMap, TrainResult, object]:
     """Split ``samples``, encode them, train a network and wrap it as a map.
 
     Parameters
@@ -126,7 +128,9 @@ def fit_joist_map(samples: JoistSamples, encoding: Encoding, config: TrainConfig
     if not isinstance(samples, JoistSamples):
         raise ValueError(f"samples must be JoistSamples, got {type(samples).__name__}")
     if tuple(encoding.size) != tuple(samples.size):
-        raise ValueError(f"the {encoding.name} encoding was built for a {encoding.size[0]:g} x {encoding.size[1]:g} in map, but the samples come from a {samples.size[0]:g} x {samples.size[1]:g} in map")
+        raise ValueError(
+            f"the {encoding.name} encoding was built for a {encoding.size[0]:g} x {encoding.size[1]:g} in map, but the samples come from a {samples.size[0]:g} x {samples.size[1]:g} in map"
+        )
     config = config or TrainConfig()
     split = split_indices(len(samples), rng=config.seed if split_seed is None else split_seed)
     X = encoding.encode(samples.xy)

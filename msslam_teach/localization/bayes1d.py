@@ -225,8 +225,9 @@ def simulate_line(line: Line, steps: int, rng, start: float = 5.0, step: float =
     return LineRun(np.asarray(truth), np.asarray(moves), np.asarray(readings))
 
 
-def run_bayes1d(line: Line, run: LineRun, motion_sigma: float = 0.5, sensor_sigma: float = 0.25, sensor_on: bool = True,
-                prior=None, floor: float = 0.05) -> LineRun:
+def run_bayes1d(
+    line: Line, run: LineRun, motion_sigma: float = 0.5, sensor_sigma: float = 0.25, sensor_on: bool = True, prior=None, floor: float = 0.05
+) -> LineRun:
     """Filter a :class:`LineRun` with Alg. 1; fills and returns ``run.beliefs``.
 
     Parameters

@@ -211,11 +211,13 @@ def kmeans_pose(particles: ParticleSet, k: int = 3, rng=None, merge_distance: fl
     if not w.sum() > 0:
         w = np.ones(int(members.sum()))
     w = w / w.sum()
-    return np.array([
-        weighted_sum(w, particles.x[members]),
-        weighted_sum(w, particles.y[members]),
-        circular_mean(particles.theta[members], w),
-    ])
+    return np.array(
+        [
+            weighted_sum(w, particles.x[members]),
+            weighted_sum(w, particles.y[members]),
+            circular_mean(particles.theta[members], w),
+        ]
+    )
 
 
 NEGLIGIBLE = 1e-3

@@ -119,6 +119,7 @@ class GridConfig:
 
 # -- the two lines of Alg. 1 on a grid ------------------------------------
 
+
 def motion_kernels(distance: float, thetas, cell: float, sigma_along: float, sigma_across: float, truncate: float = 4.0):
     """Motion kernels for a drive of ``distance`` in at each heading, ``(T, k, k)``.
 
@@ -213,6 +214,7 @@ def bayes_update(prior: np.ndarray, likelihood: np.ndarray) -> np.ndarray:
 
 
 # -- the filter --------------------------------------------------------------
+
 
 class GridLocalizer:
     """Histogram filter over the map with fused sensor maps (thesis §5.1–5.2.1).

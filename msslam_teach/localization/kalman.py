@@ -279,8 +279,16 @@ class LineRuns:
         return run_kf1d(self.moves, self.readings, q, r, self.start_estimate, self.initial_sigma**2)
 
 
-def simulate_line(steps: int = 40, encoder_sigma: float = 1.0, reading_sigma: float = 1.0, runs: int = 1, seed: int = 0,
-                  step_length: float = 5.0, start: float = 0.0, initial_sigma: float = 2.0) -> LineRuns:
+def simulate_line(
+    steps: int = 40,
+    encoder_sigma: float = 1.0,
+    reading_sigma: float = 1.0,
+    runs: int = 1,
+    seed: int = 0,
+    step_length: float = 5.0,
+    start: float = 0.0,
+    initial_sigma: float = 2.0,
+) -> LineRuns:
     """A robot driving a straight line in steps of ``step_length``, measuring its position each step.
 
     As in the thesis' simulator (§3.3.1) the robot moves exactly as
@@ -584,7 +592,7 @@ class EKFLocalizationConfig:
     def initial_cov(self) -> np.ndarray:
         return np.diag(np.asarray(self.initial_sigma, dtype=float) ** 2)
 
-    def scaled_R(self, factor: float) -> "EKFLocalizationConfig":
+    def scaled_R(self, factor: float) -> EKFLocalizationConfig:
         """The same filter assuming ``factor × R`` (``factor`` < 1: over-confident in its sensor)."""
         f = float(_positive("factor", factor))
         return replace(self, range_sigma=self.range_sigma * np.sqrt(f), bearing_sigma=self.bearing_sigma * np.sqrt(f))
@@ -677,8 +685,16 @@ class EKFLocalization:
         keep = seen[..., None]
         z_used = np.where(keep, z, z_hat)  # unseen: zero innovation
         H = np.where(keep[..., None], H, 0.0)
-        up = kf_update(self.mean, self.cov, z_used.reshape(B, 2 * k), H.reshape(B, 2 * k, 3), self._R[: 2 * k, : 2 * k],
-                       z_hat=z_hat.reshape(B, 2 * k), angles=self._angles[: 2 * k], joseph=self.config.joseph)
+        up = kf_update(
+            self.mean,
+            self.cov,
+            z_used.reshape(B, 2 * k),
+            H.reshape(B, 2 * k, 3),
+            self._R[: 2 * k, : 2 * k],
+            z_hat=z_hat.reshape(B, 2 * k),
+            angles=self._angles[: 2 * k],
+            joseph=self.config.joseph,
+        )
         self.mean = up.mean
         self.mean[:, 2] = wrap_angle(self.mean[:, 2])
         self.cov = up.cov
@@ -812,9 +828,18 @@ def landmark_visibility(poses, landmarks, walls, max_range: float = 100.0, fov: 
     return ok & (hit >= r - tolerance)
 
 
-def simulate_landmark_runs(world="default", landmarks=None, runs: int = 20, seed: int = 0, noise=None,
-                           range_sigma: float = 1.5, bearing_sigma: float = 0.04, max_range: float = 100.0, fov: float = np.pi,
-                           initial_sigma=(2.0, 2.0, 0.05)) -> LandmarkRuns:
+def simulate_landmark_runs(
+    world="default",
+    landmarks=None,
+    runs: int = 20,
+    seed: int = 0,
+    noise=None,
+    range_sigma: float = 1.5,
+    bearing_sigma: float = 0.04,
+    max_range: float = 100.0,
+    fov: float = np.pi,
+    initial_sigma=(2.0, 2.0, 0.05),
+) -> LandmarkRuns:
     """Drive the map's route ``runs`` times and read range and bearing to known landmarks.
 
     The odometry comes from the simulator (:class:`msslam_teach.sim.robot.Simulator`,
@@ -877,8 +902,7 @@ def simulate_landmark_runs(world="default", landmarks=None, runs: int = 20, seed
     seen = landmark_visibility(truth[:, 1:], marks, world.walls, max_range=max_range, fov=fov)
     start_estimate = np.asarray(starts)
     start_estimate[:, 2] = wrap_angle(start_estimate[:, 2])
-    return LandmarkRuns(marks, truth, np.asarray(turns), np.asarray(drives), z, seen, start_estimate, cov0,
-                        float(range_sigma), float(bearing_sigma), noise)
+    return LandmarkRuns(marks, truth, np.asarray(turns), np.asarray(drives), z, seen, start_estimate, cov0, float(range_sigma), float(bearing_sigma), noise)
 
 
 @dataclass
@@ -925,9 +949,12 @@ def run_ekf_localization(runs: LandmarkRuns, config: EKFLocalizationConfig | Non
     """
     if config is None:
         n = runs.noise
-        config = EKFLocalizationConfig(motion=MotionNoise(encoder_sigma=n.encoder_sigma, gyro_sigma=n.gyro_sigma),
-                                       range_sigma=runs.range_sigma, bearing_sigma=runs.bearing_sigma,
-                                       initial_sigma=tuple(np.sqrt(np.diag(runs.initial_cov))))
+        config = EKFLocalizationConfig(
+            motion=MotionNoise(encoder_sigma=n.encoder_sigma, gyro_sigma=n.gyro_sigma),
+            range_sigma=runs.range_sigma,
+            bearing_sigma=runs.bearing_sigma,
+            initial_sigma=tuple(np.sqrt(np.diag(runs.initial_cov))),
+        )
     ekf = EKFLocalization(runs.landmarks, runs.start_estimate, config)
     N, T = runs.runs, runs.steps
     mean = np.empty((N, T + 1, 3))

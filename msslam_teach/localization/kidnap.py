@@ -367,6 +367,11 @@ def recovery_steps(errors, kidnap_step: int, detected_steps, tolerance: float = 
 
 
 __all__ = [
-    "DetectorConfig", "LikelihoodRatioConfig", "LikelihoodRatioDetector", "FeatureMissConfig", "FeatureMissDetector",
-    "cloud_likelihood", "recovery_steps",
+    "DetectorConfig",
+    "LikelihoodRatioConfig",
+    "LikelihoodRatioDetector",
+    "FeatureMissConfig",
+    "FeatureMissDetector",
+    "cloud_likelihood",
+    "recovery_steps",
 ]

@@ -508,8 +508,21 @@ def make_pf(world, start, sensors=("ir", "joist", "light"), rng=None, recorder=N
         elif k is False:
             kw["kidnap"] = None
         # None, True or a CLI step number: detection stays on with its defaults
-    for key in ("fusion", "sensor_weights", "heading", "estimate", "unknown_start", "injection", "injection_source", "start_sigma_xy", "start_sigma_theta",
-                "injection_spread", "generation_cell", "generation_fusion", "free_margin"):
+    for key in (
+        "fusion",
+        "sensor_weights",
+        "heading",
+        "estimate",
+        "unknown_start",
+        "injection",
+        "injection_source",
+        "start_sigma_xy",
+        "start_sigma_theta",
+        "injection_spread",
+        "generation_cell",
+        "generation_fusion",
+        "free_margin",
+    ):
         if key in opts:
             kw[key] = opts.pop(key)
     if opts:

@@ -314,8 +314,17 @@ def _sm_corners(x, y, run, threshold, split_distance, min_points, min_length):
     return np.array(corners, dtype=float).reshape(-1, 2)
 
 
-def extract_corners(scan: RangeScan, method: str = "window", threshold: float = np.deg2rad(120.0), window: int = 10,
-                    min_arm: float = 3.0, smooth: int = 2, split_distance: float = 4.0, min_points: int = 5, min_length: float = 6.0) -> np.ndarray:
+def extract_corners(
+    scan: RangeScan,
+    method: str = "window",
+    threshold: float = np.deg2rad(120.0),
+    window: int = 10,
+    min_arm: float = 3.0,
+    smooth: int = 2,
+    split_distance: float = 4.0,
+    min_points: int = 5,
+    min_length: float = 6.0,
+) -> np.ndarray:
     """Corners seen in an IR scan, robot frame (thesis §2.1.2.3).
 
     Parameters

@@ -270,8 +270,7 @@ class IRCornerModel(SensorModel):
         off = np.arange(-h, h + 1)
         # pairs whose Gaussian lies wholly off the grid add nothing: drop them
         span = h * grid.cell
-        keep = ((cx > grid.x0 - span) & (cx < grid.x0 + grid.nx * grid.cell + span)
-                & (cy > grid.y0 - span) & (cy < grid.y0 + grid.ny * grid.cell + span))
+        keep = (cx > grid.x0 - span) & (cx < grid.x0 + grid.nx * grid.cell + span) & (cy > grid.y0 - span) & (cy < grid.y0 + grid.ny * grid.cell + span)
         flat = lambda a: a[keep][:, None, None]  # noqa: E731 - (pairs, 1, 1)
         cx, cy, ux, uy, tk = map(flat, (cx, cy, ux, uy, tk))
         ix = np.floor((cx - grid.x0) / grid.cell).astype(int) + off[None, None, :]  # (pairs, 1, W)

@@ -97,7 +97,7 @@ class NoiseConfig:
         n = max(1, int(round(self.ir_fov / self.ir_beam_spacing)))
         return (np.arange(n) - (n - 1) / 2.0) * self.ir_beam_spacing
 
-    def with_(self, **changes) -> "NoiseConfig":
+    def with_(self, **changes) -> NoiseConfig:
         data = asdict(self)
         data.update(changes)
         return NoiseConfig(**data)
@@ -178,7 +178,7 @@ class SimConfig:
         }
 
     @classmethod
-    def from_dict(cls, data: dict) -> "SimConfig":
+    def from_dict(cls, data: dict) -> SimConfig:
         noise = dict(data.get("noise", {}))
         if noise.get("compass_interference") is not None:
             noise["compass_interference"] = tuple(noise["compass_interference"])

@@ -88,6 +88,8 @@ def registered_simulator(name: str):
     """The ``simulate(pose, world, noise, rng)`` registered for scan sensor ``name``; ValueError if none."""
     spec = get_sensor(name)
     if spec.kind != "scan" or spec.simulate is None:
-        raise ValueError(f"the simulator cannot produce {name!r} readings: no simulate role is registered for it "
-                         f"(simulated sensors: {', '.join(sensor_names('scan', 'simulate'))})")
+        raise ValueError(
+            f"the simulator cannot produce {name!r} readings: no simulate role is registered for it "
+            f"(simulated sensors: {', '.join(sensor_names('scan', 'simulate'))})"
+        )
     return spec.simulate

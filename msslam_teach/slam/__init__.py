@@ -9,8 +9,8 @@ kidnapped robot (App. C); ``ekf_slam`` the EKF-SLAM baseline (§2.1.3.1);
 named configurations of Tables 6.1, C.1, C.2 and Figs. 6.4–6.13, C.3.
 """
 
-from msslam_teach.slam.fastslam import FastSLAM, FastSLAMConfig, make_fastslam
 from msslam_teach.localization.fusion import RULES, fuse, fuse_log
+from msslam_teach.slam.fastslam import FastSLAM, FastSLAMConfig, make_fastslam
 from msslam_teach.slam.landmarks import LandmarkConfig, LandmarkMaps
 
 __all__ = ["FastSLAM", "FastSLAMConfig", "LandmarkConfig", "LandmarkMaps", "RULES", "fuse", "fuse_log", "make_fastslam"]

@@ -186,8 +186,16 @@ def get_table(name: str) -> tuple:
     return TABLES[name]
 
 
-def fastslam_options(experiment: SlamExperiment, particles: int = 100, fusion: str = DEFAULT_FUSION, noise: NoiseConfig | None = None,
-                     recorder=None, kidnap_config: FeatureMissConfig | None = None, hooks=None, **options):
+def fastslam_options(
+    experiment: SlamExperiment,
+    particles: int = 100,
+    fusion: str = DEFAULT_FUSION,
+    noise: NoiseConfig | None = None,
+    recorder=None,
+    kidnap_config: FeatureMissConfig | None = None,
+    hooks=None,
+    **options,
+):
     """The FastSLAM settings of ``experiment``: ``(method_options, monitor)``.
 
     ``options`` are more :class:`~msslam_teach.slam.fastslam.FastSLAMConfig`

@@ -178,8 +178,17 @@ class FastSLAM:
         back gives each particle's path, the FastSLAM path posterior).
     """
 
-    def __init__(self, world, start, config: FastSLAMConfig | None = None, sensors=None, rng=None, recorder=None,
-                 sensor_options: dict | None = None, algorithms: dict | None = None):
+    def __init__(
+        self,
+        world,
+        start,
+        config: FastSLAMConfig | None = None,
+        sensors=None,
+        rng=None,
+        recorder=None,
+        sensor_options: dict | None = None,
+        algorithms: dict | None = None,
+    ):
         self.world = world
         self.config = config or FastSLAMConfig()
         self.rng = seeds.generator(rng)  # a Generator as it is, a seed through it, None as seed 0 (the one default)
@@ -228,7 +237,11 @@ class FastSLAM:
         if name in self.ignored:
             return None
         factory = self.factories.get(name)
-        algo = make_algorithm(name, self.world, self.particles.n, self.sensor_options) if factory is None else factory(self.world, self.particles.n, self.sensor_options)
+        algo = (
+            make_algorithm(name, self.world, self.particles.n, self.sensor_options)
+            if factory is None
+            else factory(self.world, self.particles.n, self.sensor_options)
+        )
         if algo is None:
             self.ignored.append(name)
             self._report(f"FastSLAM: no sensor algorithm handles '{name}' readings; they are ignored")
@@ -268,7 +281,11 @@ class FastSLAM:
         self.predict(control)
         table = self.weigh(scan)
         self.last_weights = table
-        fused = fuse_log(table, self.config.fusion, self.config.sensor_weights, self.config.normalize, log_input=True) if table else np.full(self.particles.n, np.nan)
+        fused = (
+            fuse_log(table, self.config.fusion, self.config.sensor_weights, self.config.normalize, log_input=True)
+            if table
+            else np.full(self.particles.n, np.nan)
+        )
         self.last_fused = fused
         poses = self.particles.poses
         for reading in scan:

@@ -43,8 +43,18 @@ class PointWorld:
     start: np.ndarray
 
 
-def point_world(steps: int = 500, landmarks: int = 8, rng=None, radius: float = 30.0, step_length: float = 1.0, max_range: float = 40.0,
-                encoder_sigma: float = 0.1, gyro_sigma: float = 0.01, range_sigma: float = 0.5, bearing_sigma: float = 0.02) -> PointWorld:
+def point_world(
+    steps: int = 500,
+    landmarks: int = 8,
+    rng=None,
+    radius: float = 30.0,
+    step_length: float = 1.0,
+    max_range: float = 40.0,
+    encoder_sigma: float = 0.1,
+    gyro_sigma: float = 0.01,
+    range_sigma: float = 0.5,
+    bearing_sigma: float = 0.02,
+) -> PointWorld:
     """Simulate a circular drive among ``landmarks`` point landmarks.
 
     Parameters
@@ -102,8 +112,12 @@ def run_point_world(world: PointWorld, method: str = "fastslam", particles: int 
         from msslam_teach.slam.fastslam import FastSLAM, FastSLAMConfig
         from msslam_teach.slam.landmarks import LandmarkConfig
 
-        cfg = FastSLAMConfig(particles=particles, estimate="weighted_mean", motion=motion,
-                             landmarks=LandmarkConfig(association="known", range_sigma=0.5, bearing_sigma=0.02, capacity=8, max_range=1e9))
+        cfg = FastSLAMConfig(
+            particles=particles,
+            estimate="weighted_mean",
+            motion=motion,
+            landmarks=LandmarkConfig(association="known", range_sigma=0.5, bearing_sigma=0.02, capacity=8, max_range=1e9),
+        )
         algo = FastSLAM(None, world.start, cfg, sensors=("landmarks",), rng=seeds.generator(rng))
     elif method == "ekf":
         from msslam_teach.slam.ekf_slam import EKFSLAM, EKFSLAMConfig

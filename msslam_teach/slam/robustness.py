@@ -242,5 +242,10 @@ def kidnap_outcome(estimates, truth, kidnap_step: int, detections, tolerance: fl
     """
     s = kidnap_recovery(position_errors(estimates, truth), kidnap_step, detections, tolerance=tolerance, hold=hold)  # the one score
     detect, back = s["detection_delay"], s["reconverge_delay"]
-    return {"detected": detect is not None, "false_alarms": int(s["false_alarms"]), "steps_to_detect": float("nan") if detect is None else float(detect),
-            "steps_to_converge": float("nan") if back is None else float(back), "recovered": detect is not None and back is not None}
+    return {
+        "detected": detect is not None,
+        "false_alarms": int(s["false_alarms"]),
+        "steps_to_detect": float("nan") if detect is None else float(detect),
+        "steps_to_converge": float("nan") if back is None else float(back),
+        "recovered": detect is not None and back is not None,
+    }

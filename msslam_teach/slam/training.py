@@ -295,20 +295,40 @@ def check_training_options(draw, likelihood, learned_sigma, learned_floor, laps,
     """
     from msslam_teach.slam.sensors import JOIST_LIKELIHOODS
 
-    for name, value, allowed in (("draw", draw, DRAWS), ("likelihood", likelihood, JOIST_LIKELIHOODS),
-                                 ("drive", drive, TRAINING_DRIVES), ("positions", positions, TRAINING_POSITIONS)):
+    for name, value, allowed in (
+        ("draw", draw, DRAWS),
+        ("likelihood", likelihood, JOIST_LIKELIHOODS),
+        ("drive", drive, TRAINING_DRIVES),
+        ("positions", positions, TRAINING_POSITIONS),
+    ):
         checks.one_of(name, value, allowed)
     checks.whole("laps", laps, low=1)
-    for name, value, ok, want in (("learned_sigma", learned_sigma, lambda v: v > 0, "a number > 0"),
-                                  ("learned_floor", learned_floor, lambda v: 0 <= v < 1, "a number in [0, 1)")):
+    for name, value, ok, want in (
+        ("learned_sigma", learned_sigma, lambda v: v > 0, "a number > 0"),
+        ("learned_floor", learned_floor, lambda v: 0 <= v < 1, "a number in [0, 1)"),
+    ):
         if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) or not np.isfinite(value) or not ok(value):
             raise ValueError(f"{name} must be {want}, got {value!r}")
 
 
-def train_joist_map_from_slam(seed: int = 0, map="default", particles: int = 100, samples: int = 2000, angle: float | None = None,
-                              train_config=None, noise: NoiseConfig | None = None, fusion: str = "product", learned_sigma: float = 0.5,
-                              draw: str = "steps", likelihood: str = "mixture", laps: int = 1, drive: str = "same",
-                              positions: str = "drawn", learned_floor: float = 0.25, progress: bool = False) -> TrainingResult:
+def train_joist_map_from_slam(
+    seed: int = 0,
+    map="default",
+    particles: int = 100,
+    samples: int = 2000,
+    angle: float | None = None,
+    train_config=None,
+    noise: NoiseConfig | None = None,
+    fusion: str = "product",
+    learned_sigma: float = 0.5,
+    draw: str = "steps",
+    likelihood: str = "mixture",
+    laps: int = 1,
+    drive: str = "same",
+    positions: str = "drawn",
+    learned_floor: float = 0.25,
+    progress: bool = False,
+) -> TrainingResult:
     """The whole of thesis §6.3 for one seed: IR-only SLAM → roulette draw → 1-D bin network → rerun.
 
     Parameters
@@ -488,9 +508,20 @@ class TrainingTask:
 
         # path data: the whole budget, the best validation epoch kept (as train_joist_map_from_slam's default)
         config = TrainConfig(seed=int(seed), max_epochs=self.max_epochs, patience=self.max_epochs, threads=1)
-        res = train_joist_map_from_slam(seed, self.map, self.particles, self.samples, train_config=config,
-                                        learned_sigma=self.learned_sigma, draw=self.draw, likelihood=self.likelihood, laps=self.laps,
-                                        drive=self.drive, positions=self.positions, learned_floor=self.learned_floor)
+        res = train_joist_map_from_slam(
+            seed,
+            self.map,
+            self.particles,
+            self.samples,
+            train_config=config,
+            learned_sigma=self.learned_sigma,
+            draw=self.draw,
+            likelihood=self.likelihood,
+            laps=self.laps,
+            drive=self.drive,
+            positions=self.positions,
+            learned_floor=self.learned_floor,
+        )
         return dict(res.metrics)
 
 
@@ -599,9 +630,20 @@ class RerunComparison:
 
         first = self.designs[0]
         config = TrainConfig(seed=int(seed), max_epochs=self.max_epochs, patience=self.max_epochs, threads=1)  # as TrainingTask
-        res = train_joist_map_from_slam(seed, self.map, self.particles, self.samples, train_config=config, learned_sigma=first.learned_sigma,
-                                        draw=self.draw, likelihood=first.likelihood, laps=self.laps, drive=self.drives[0],
-                                        positions=self.positions, learned_floor=first.learned_floor)
+        res = train_joist_map_from_slam(
+            seed,
+            self.map,
+            self.particles,
+            self.samples,
+            train_config=config,
+            learned_sigma=first.learned_sigma,
+            draw=self.draw,
+            likelihood=first.likelihood,
+            laps=self.laps,
+            drive=self.drives[0],
+            positions=self.positions,
+            learned_floor=first.learned_floor,
+        )
         world = load_map(self.map)
         noise = NoiseConfig()
         slam_config = FastSLAMConfig(particles=self.particles, fusion="product")
@@ -644,12 +686,26 @@ def _comparison_tables(task: RerunComparison, seed_list, rows) -> dict:
         table_rows = []
         for key, label, design in entries:
             v = res.values(f"{drive}/{key}")
-            table_rows.append({"key": key, "label": label, "design": design, "default": bool(design is not None and design.is_default),
-                               "mse": summarize(v), "difference": paired_difference(v, base), "differences": (v - base).tolist(),
-                               "better": int(np.sum(v < base)), "n": len(v)})
+            table_rows.append(
+                {
+                    "key": key,
+                    "label": label,
+                    "design": design,
+                    "default": bool(design is not None and design.is_default),
+                    "mse": summarize(v),
+                    "difference": paired_difference(v, base),
+                    "differences": (v - base).tolist(),
+                    "better": int(np.sum(v < base)),
+                    "n": len(v),
+                }
+            )
         learned = [r for r in table_rows if r["design"] is not None]
-        tables[drive] = {"ir_only": summarize(base), "ir_only_values": base.tolist(), "rows": table_rows,
-                         "best": min(learned, key=lambda r: r["difference"]["mean"])["key"]}
+        tables[drive] = {
+            "ir_only": summarize(base),
+            "ir_only_values": base.tolist(),
+            "rows": table_rows,
+            "best": min(learned, key=lambda r: r["difference"]["mean"])["key"],
+        }
     map_keys = ("map_balanced_accuracy", "sample_error_across", "angle_error", "mse_training_drive")
     return {"seeds": list(seed_list), "map": {k: summarize(res.values(k)) for k in map_keys}, "tables": tables}
 
@@ -673,8 +729,7 @@ def development_table(path=DEVELOPMENT_RECORD) -> dict:
     record = json.loads(Path(path).read_text())
     task = development_task()
     if record["designs"] != [d.key for d in task.designs] or record["drives"] != list(task.drives):
-        raise ValueError(f"{path}: recorded for designs {record['designs']}, the library's are {[d.key for d in task.designs]}; "
-                         "rerun record_development_runs")
+        raise ValueError(f"{path}: recorded for designs {record['designs']}, the library's are {[d.key for d in task.designs]}; rerun record_development_runs")
     out = _comparison_tables(task, record["seeds"], record["rows"])
     out["record"] = str(path)
     return out
@@ -717,8 +772,10 @@ def fig613_table(path=FIG613_RECORD) -> dict:
     record = json.loads(Path(path).read_text())
     task = fig613_task()
     if record["designs"] != [d.key for d in task.designs] or record["drives"] != list(task.drives):
-        raise ValueError(f"{path}: recorded for designs {record['designs']} and drives {record['drives']}, the library's are "
-                         f"{[d.key for d in task.designs]} and {list(task.drives)}; rerun record_fig613_runs")
+        raise ValueError(
+            f"{path}: recorded for designs {record['designs']} and drives {record['drives']}, the library's are "
+            f"{[d.key for d in task.designs]} and {list(task.drives)}; rerun record_fig613_runs"
+        )
     out = _comparison_tables(task, record["seeds"], record["rows"])
     for drive, table in out["tables"].items():
         base = np.asarray(table["ir_only_values"])

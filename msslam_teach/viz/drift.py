@@ -235,7 +235,9 @@ def drift_panel(map="default", encoder_sigma: float = 1.0, gyro_sigma: float = 0
     style = dict(continuous_update=False, style={"description_width": "9em"}, layout=w.Layout(width="26em"))
     controls = {
         "encoder_sigma": w.FloatSlider(value=encoder_sigma, min=0.0, max=max(3.0, encoder_sigma), step=0.1, description="encoder σ (in)", **style),
-        "gyro_sigma": w.FloatSlider(value=gyro_sigma, min=0.0, max=max(0.05, gyro_sigma), step=0.001, readout_format=".3f", description="gyro σ (rad)", **style),
+        "gyro_sigma": w.FloatSlider(
+            value=gyro_sigma, min=0.0, max=max(0.05, gyro_sigma), step=0.001, readout_format=".3f", description="gyro σ (rad)", **style
+        ),
         "runs": w.IntSlider(value=runs, min=1, max=max(10, runs), description="runs", **style),
         "seed": w.IntSlider(value=seed, min=0, max=50, description="first seed", **style),
     }
@@ -259,9 +261,11 @@ def drift_panel(map="default", encoder_sigma: float = 1.0, gyro_sigma: float = 0
 def describe_drift(values: dict, result) -> str:
     """Alt text of one drift figure: the noise levels and the mean final error."""
     errors = result[2]
-    return (f"Left: the true route (thick solid green) and {errors.shape[0]} dead-reckoned paths (thin dashed blue) with encoder σ "
-            f"{values['encoder_sigma']:g} in and gyro σ {values['gyro_sigma']:g} rad. Right: each run's position error "
-            f"against the step and their mean (thick black), ending at {errors[:, -1].mean():.1f} in on average.")
+    return (
+        f"Left: the true route (thick solid green) and {errors.shape[0]} dead-reckoned paths (thin dashed blue) with encoder σ "
+        f"{values['encoder_sigma']:g} in and gyro σ {values['gyro_sigma']:g} rad. Right: each run's position error "
+        f"against the step and their mean (thick black), ending at {errors[:, -1].mean():.1f} in on average."
+    )
 
 
 def drift_twin(map="default", runs: int = 5, seed: int = 0):
@@ -276,8 +280,10 @@ def drift_twin(map="default", runs: int = 5, seed: int = 0):
 
     return in_process_twin(
         draw_drift_frame,
-        [slider("encoder_sigma", (0.0, 0.5, 1.0, 2.0), "encoder σ", default=1.0, unit="in"),
-         slider("gyro_sigma", (0.0, 0.005, 0.02, 0.05), "gyro σ", default=0.005, unit="rad")],
+        [
+            slider("encoder_sigma", (0.0, 0.5, 1.0, 2.0), "encoder σ", default=1.0, unit="in"),
+            slider("gyro_sigma", (0.0, 0.005, 0.02, 0.05), "gyro σ", default=0.005, unit="rad"),
+        ],
         fixed={"map": map, "runs": runs, "seed": seed},
         title="Dead reckoning drift",
     )

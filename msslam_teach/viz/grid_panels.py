@@ -12,13 +12,13 @@ from __future__ import annotations
 
 import numpy as np
 
+from msslam_teach.io.types import Reading
 from msslam_teach.localization.bayes1d import boards_line, joist_line, run_bayes1d, simulate_line
 from msslam_teach.localization.fusion import RULES, STATIC_WEIGHTS, fuse, weighted_argmax_estimate
 from msslam_teach.sensing import GridSpec, encoder_reading, models_for
 from msslam_teach.sim.config import NoiseConfig
 from msslam_teach.viz.world_panel import simulate_readings
 from msslam_teach.world.builtin import load_map
-from msslam_teach.io.types import Reading
 
 FUSION_SENSORS = ("ir", "joist", "light", "encoder")
 """The sensors with a position map (thesis Figs. 5.2–5.7)."""
@@ -43,6 +43,7 @@ def _axes(ax=None, figsize=(5, 5)):
 
 
 # -- chapter 3: the 1-D filter -------------------------------------------------
+
 
 def floor_line(kind: str = "joists"):
     """The line of floor for the 1-D examples: the default map's joists or irregular boards."""
@@ -166,7 +167,9 @@ class Bayes1DFigure:
         else:
             self.robot.set_data([], [])
             self.truth_mark.set_data([], [])
-            ax0.set_title("step 0: before the first move, the belief is uniform" if np.ptp(run.beliefs[0]) == 0 else "step 0: before the first move", fontsize=9)
+            ax0.set_title(
+                "step 0: before the first move, the belief is uniform" if np.ptp(run.beliefs[0]) == 0 else "step 0: before the first move", fontsize=9
+            )
         self.step_line.set_data([0, line.n * line.cell], [step, step])
         self.step = step
         return step
@@ -230,14 +233,18 @@ def describe_bayes1d(floor: str, sensor: str, motion_sigma: float, line, run, st
     strong = b >= 0.5 * peak
     starts = int(np.sum(strong & ~np.concatenate([[False], strong[:-1]])))
     mass = float(b[np.abs(x - (run.truth[step - 1] if step else 0.0)) <= 5.0].sum()) if step else None
-    where = (f"the robot at {run.truth[step - 1]:.0f} in" if step else "the robot at the start, before its first move")
-    text = (f"The 1-D Bayes filter on the {'irregular boards' if floor == 'boards' else 'regular joists'}, joist sensor "
-            f"{sensor}, motion σ {motion_sigma:g} in, step {step} of {len(run.truth)}, {where}. ")
+    where = f"the robot at {run.truth[step - 1]:.0f} in" if step else "the robot at the start, before its first move"
+    text = (
+        f"The 1-D Bayes filter on the {'irregular boards' if floor == 'boards' else 'regular joists'}, joist sensor "
+        f"{sensor}, motion σ {motion_sigma:g} in, step {step} of {len(run.truth)}, {where}. "
+    )
     if step == 0 or np.ptp(b) < 1e-12:
         text += "The belief is flat: every cell is equally likely."
     else:
-        text += (f"The belief histogram has {starts} {'peak' if starts == 1 else 'peaks'} at half its height or more, "
-                 f"the highest at {x[int(np.argmax(b))]:.0f} in; {mass:.0%} of it lies within 5 in of the truth.")
+        text += (
+            f"The belief histogram has {starts} {'peak' if starts == 1 else 'peaks'} at half its height or more, "
+            f"the highest at {x[int(np.argmax(b))]:.0f} in; {mass:.0%} of it lies within 5 in of the truth."
+        )
     return text + " Below, the belief of every step as an image with the true positions as white dots."
 
 
@@ -274,16 +281,19 @@ def bayes1d_twin(seed: int = 0):
 
     return in_process_twin(
         draw_bayes1d_frames,
-        [select("floor", tuple(FLOORS), "floor", default="boards", texts=("regular joists", "irregular boards")),
-         select("sensor", tuple(BAYES1D_SENSORS), "joist sensor", default="σ 0.1"),
-         slider("motion_sigma", (0.3, 1.5), "motion σ", default=0.3, unit="in"),
-         player("step", len(BAYES1D_STEPS), "step", texts=[f"step {k}" for k in BAYES1D_STEPS])],
+        [
+            select("floor", tuple(FLOORS), "floor", default="boards", texts=("regular joists", "irregular boards")),
+            select("sensor", tuple(BAYES1D_SENSORS), "joist sensor", default="σ 0.1"),
+            slider("motion_sigma", (0.3, 1.5), "motion σ", default=0.3, unit="in"),
+            player("step", len(BAYES1D_STEPS), "step", texts=[f"step {k}" for k in BAYES1D_STEPS]),
+        ],
         fixed={"seed": seed},
         title="The Bayes filter on a line",
     )
 
 
 # -- chapter 4: sensor maps and their fusion -------------------------------------
+
 
 def sensor_maps_at(world, pose, sensors=FUSION_SENSORS, noise: NoiseConfig | None = None, seed: int = 0, grid: GridSpec | None = None, step: float = 5.0):
     """Every sensor's probability map for one reading taken at ``pose``.
@@ -380,8 +390,20 @@ class FusionFigure:
         self.fig.tight_layout()
         self.maps, self.fused, self.estimate = {}, None, None
 
-    def update(self, x=50.0, y=50.0, theta_deg=0.0, sensors=FUSION_SENSORS, weights=None, rule="weighted",
-               ir_sigma=1.0, light_sigma=0.1, joist_sigma=0.0, encoder_sigma=1.0, seed=0):
+    def update(
+        self,
+        x=50.0,
+        y=50.0,
+        theta_deg=0.0,
+        sensors=FUSION_SENSORS,
+        weights=None,
+        rule="weighted",
+        ir_sigma=1.0,
+        light_sigma=0.1,
+        joist_sigma=0.0,
+        encoder_sigma=1.0,
+        seed=0,
+    ):
         """Recompute the maps at pose ``(x, y, theta)`` and redraw them.
 
         ``sensors`` switches maps on; ``weights`` (default the static table)
@@ -441,8 +463,20 @@ class FusionFigure:
         return buf.getvalue()
 
 
-def plot_fusion(x=50.0, y=50.0, theta_deg=0.0, sensors=FUSION_SENSORS, weights=None, rule="weighted", ir_sigma=1.0, light_sigma=0.1,
-                joist_sigma=0.0, encoder_sigma=1.0, seed=0, map="default"):
+def plot_fusion(
+    x=50.0,
+    y=50.0,
+    theta_deg=0.0,
+    sensors=FUSION_SENSORS,
+    weights=None,
+    rule="weighted",
+    ir_sigma=1.0,
+    light_sigma=0.1,
+    joist_sigma=0.0,
+    encoder_sigma=1.0,
+    seed=0,
+    map="default",
+):
     """Every sensor's map and the fused map at one pose, as a new figure.
 
     Returns
@@ -464,8 +498,9 @@ FUSION_PLACES = {
 (the chapter's two poses, facing the lower left)."""
 
 
-def draw_fusion_frame(map="default", place="centre (50, 55)", rule="weighted", joist=True, light=True, ir_sigma=1.0,
-                      light_sigma=0.1, joist_sigma=0.0, encoder_sigma=1.0, seed=0):
+def draw_fusion_frame(
+    map="default", place="centre (50, 55)", rule="weighted", joist=True, light=True, ir_sigma=1.0, light_sigma=0.1, joist_sigma=0.0, encoder_sigma=1.0, seed=0
+):
     """One frame of :func:`fusion_twin`: the IR and encoder maps always, the
     joist and light maps when switched on, fused by ``rule`` with the static
     weights. One :class:`FusionFigure` per process and map is redrawn for
@@ -493,9 +528,11 @@ def describe_fusion(values: dict, result) -> str:
     x, y, _ = FUSION_PLACES[values["place"]]
     on = [n for n in FUSION_SENSORS if n in f.maps]
     off = [n for n in FUSION_SENSORS if n not in f.maps]
-    text = (f"Five maps of the room side by side, bright where the reading fits: the IR, joist, light and encoder maps "
-            f"({', '.join(off)} switched off and blank), " if off else
-            "Five maps of the room side by side, bright where the reading fits: the IR, joist, light and encoder maps, ")
+    text = (
+        f"Five maps of the room side by side, bright where the reading fits: the IR, joist, light and encoder maps ({', '.join(off)} switched off and blank), "
+        if off
+        else "Five maps of the room side by side, bright where the reading fits: the IR, joist, light and encoder maps, "
+    )
     text += f"and on the right their fusion by the {values['rule']} rule of the {', '.join(on)} maps. "
     text += f"A hollow red circle marks the robot at ({x:g}, {y:g}) in"
     if f.estimate is None:
@@ -516,10 +553,12 @@ def fusion_twin(map="default"):
 
     return in_process_twin(
         draw_fusion_frame,
-        [select("place", tuple(FUSION_PLACES), "place"),
-         select("rule", ("sum", "weighted", "product"), "fusion rule", default="weighted"),
-         toggle("joist", "joist map", default=True),
-         toggle("light", "light map", default=True)],
+        [
+            select("place", tuple(FUSION_PLACES), "place"),
+            select("rule", ("sum", "weighted", "product"), "fusion rule", default="weighted"),
+            toggle("joist", "joist map", default=True),
+            toggle("light", "light map", default=True),
+        ],
         fixed={"map": map, "ir_sigma": 1.0, "light_sigma": 0.1, "joist_sigma": 0.0, "encoder_sigma": 1.0, "seed": 0},
         title="Sensor maps and their fusion",
     )
@@ -552,6 +591,7 @@ def plot_belief_snapshots(beliefs, steps, grid: GridSpec, world=None, truth=None
 
 
 # -- widget panels -------------------------------------------------------------
+
 
 def _slider_style():
     import ipywidgets as w
@@ -621,19 +661,34 @@ def fusion_panel(map="default", x=50.0, y=50.0, theta_deg=0.0, rule="weighted"):
     c["theta_deg"] = w.FloatSlider(value=theta_deg, min=-180.0, max=180.0, step=5.0, description="θ (deg)", **s)
     c["rule"] = w.Dropdown(options=list(RULES), value=rule, description="fusion")
     out = w.Image(format="png")  # filled from the canvas, no second render
-    box = w.VBox([
-        w.HBox([c[n] for n in FUSION_SENSORS] + [c["rule"]]),
-        w.HBox([w.VBox([c[f"w_{n}"] for n in FUSION_SENSORS]), w.VBox([c["ir_sigma"], c["light_sigma"], c["joist_sigma"], c["encoder_sigma"]]),
-                w.VBox([c["x"], c["y"], c["theta_deg"]])]),
-        out,
-    ])
+    box = w.VBox(
+        [
+            w.HBox([c[n] for n in FUSION_SENSORS] + [c["rule"]]),
+            w.HBox(
+                [
+                    w.VBox([c[f"w_{n}"] for n in FUSION_SENSORS]),
+                    w.VBox([c["ir_sigma"], c["light_sigma"], c["joist_sigma"], c["encoder_sigma"]]),
+                    w.VBox([c["x"], c["y"], c["theta_deg"]]),
+                ]
+            ),
+            out,
+        ]
+    )
     box.controls, box.figure, box.redraws = c, fig, 0
 
     def redraw(change=None):
-        fig.update(x=c["x"].value, y=c["y"].value, theta_deg=c["theta_deg"].value,
-                   sensors=[n for n in FUSION_SENSORS if c[n].value], weights={n: c[f"w_{n}"].value for n in FUSION_SENSORS},
-                   rule=c["rule"].value, ir_sigma=c["ir_sigma"].value, light_sigma=c["light_sigma"].value,
-                   joist_sigma=c["joist_sigma"].value, encoder_sigma=c["encoder_sigma"].value)
+        fig.update(
+            x=c["x"].value,
+            y=c["y"].value,
+            theta_deg=c["theta_deg"].value,
+            sensors=[n for n in FUSION_SENSORS if c[n].value],
+            weights={n: c[f"w_{n}"].value for n in FUSION_SENSORS},
+            rule=c["rule"].value,
+            ir_sigma=c["ir_sigma"].value,
+            light_sigma=c["light_sigma"].value,
+            joist_sigma=c["joist_sigma"].value,
+            encoder_sigma=c["encoder_sigma"].value,
+        )
         box.redraws += 1
         out.value = fig.png()
 

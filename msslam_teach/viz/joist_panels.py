@@ -20,8 +20,8 @@ from functools import lru_cache
 
 import numpy as np
 
-from msslam_teach.learning.data import JoistSamples
 from msslam_teach.experiments.runner import run_experiment
+from msslam_teach.learning.data import JoistSamples
 from msslam_teach.learning.experiments import JoistExperiment, JoistRun
 from msslam_teach.viz.pf_panels import _in_place, canvas_frame, set_limits
 
@@ -112,7 +112,9 @@ def plot_learning_curve(curve, best_epoch: int | None = None, ax=None, title: st
     return _epoch_axes(ax, "mean squared error", title)
 
 
-def plot_validation_curves(curves, best_epochs, labels, ax=None, smooth: int = 25, stop_epoch: int | None = None, stop_label: str | None = None, title: str | None = "validation error"):
+def plot_validation_curves(
+    curves, best_epochs, labels, ax=None, smooth: int = 25, stop_epoch: int | None = None, stop_label: str | None = None, title: str | None = "validation error"
+):
     """Validation error per epoch of several runs, with each run's best epoch (early stopping, thesis §4.3.1).
 
     Parameters
@@ -135,7 +137,9 @@ def plot_validation_curves(curves, best_epochs, labels, ax=None, smooth: int = 2
     """
     ax = _axes(ax, figsize=(6, 3.8))
     if not (len(curves) == len(best_epochs) == len(labels)):
-        raise ValueError(f"plot_validation_curves needs one best epoch and one label per curve, got {len(curves)} curves, {len(best_epochs)} best epochs, {len(labels)} labels")
+        raise ValueError(
+            f"plot_validation_curves needs one best epoch and one label per curve, got {len(curves)} curves, {len(best_epochs)} best epochs, {len(labels)} labels"
+        )
     if isinstance(smooth, bool) or not isinstance(smooth, (int, np.integer)) or smooth < 1:
         raise ValueError(f"smooth must be a whole number of epochs >= 1, got {smooth!r}")
     colors = ("tab:purple", "tab:orange", "tab:green", "tab:blue")
@@ -147,8 +151,14 @@ def plot_validation_curves(curves, best_epochs, labels, ax=None, smooth: int = 2
         epochs = np.arange(len(val))
         ax.plot(epochs, val, color=color, lw=0.6, alpha=0.35 if smooth > 1 else 1.0)
         if smooth > 1 and len(val) >= smooth:
-            ax.plot(epochs[smooth - 1:], np.convolve(val, np.ones(smooth) / smooth, mode="valid"), styles[i % len(styles)], color=color, lw=1.8,
-                    label=f"{label} ({smooth}-epoch mean)")
+            ax.plot(
+                epochs[smooth - 1 :],
+                np.convolve(val, np.ones(smooth) / smooth, mode="valid"),
+                styles[i % len(styles)],
+                color=color,
+                lw=1.8,
+                label=f"{label} ({smooth}-epoch mean)",
+            )
         ax.plot([best], [val[best]], markers[i % len(markers)], color=color, ms=6, label=f"{label}: best epoch {best}")
     if stop_epoch is not None:
         ax.axvline(stop_epoch, color="gray", ls="--", label=stop_label or f"early stopping ended at epoch {stop_epoch}")
@@ -176,7 +186,9 @@ def plot_run(run: JoistRun, axes=None, mask: str | None = None):
     plot_joist_samples(run.samples, axes[0])
     plot_joist_map(run.predicted, run.samples.size, axes[1], title=f"{run.experiment.encoding}: {_accuracy_text(run.accuracy)}")
     if mask is not None and mask in run.masks:
-        axes[1].contour(run.masks[mask].astype(float), levels=[0.5], colors="k", linewidths=0.6, origin="lower", extent=(0, run.samples.size[0], 0, run.samples.size[1]))
+        axes[1].contour(
+            run.masks[mask].astype(float), levels=[0.5], colors="k", linewidths=0.6, origin="lower", extent=(0, run.samples.size[0], 0, run.samples.size[1])
+        )
     plot_learning_curve(run.curve, run.train.best_epoch, axes[2])
     fig.tight_layout()
     return fig
@@ -268,23 +280,63 @@ class JoistRunView:
 def _cached_run(encoding, map_name, data, pos_noise, sensor_noise, samples, optimizer, seed, max_epochs, patience) -> JoistRun:
     angle = "estimate" if (encoding == "bin1d" and data == "path" and map_name == "default") else "given"
     exp = JoistExperiment(
-        figure="widget", encoding=encoding, map=map_name, data=data, pos_noise=float(pos_noise), sensor_noise=float(sensor_noise),
-        samples=int(samples), optimizer=optimizer, angle=angle, max_epochs=int(max_epochs), patience=None if patience is None else int(patience),
+        figure="widget",
+        encoding=encoding,
+        map=map_name,
+        data=data,
+        pos_noise=float(pos_noise),
+        sensor_noise=float(sensor_noise),
+        samples=int(samples),
+        optimizer=optimizer,
+        angle=angle,
+        max_epochs=int(max_epochs),
+        patience=None if patience is None else int(patience),
     )
     return run_experiment(exp, seed=int(seed))
 
 
-def train_for_widget(encoding="bin", map="default", data="random", pos_noise=0.0, sensor_noise=0.0, samples=2000, optimizer="sgd", seed=0,
-                     max_epochs=WIDGET_EPOCHS, patience=None) -> JoistRun:
+def train_for_widget(
+    encoding="bin",
+    map="default",
+    data="random",
+    pos_noise=0.0,
+    sensor_noise=0.0,
+    samples=2000,
+    optimizer="sgd",
+    seed=0,
+    max_epochs=WIDGET_EPOCHS,
+    patience=None,
+) -> JoistRun:
     """The training run behind one setting of the widget (cached; see :func:`joist_panel`)."""
     if patience is None and data != "path":
         patience = WIDGET_PATIENCE  # path data: None, the experiment's own rule (the whole budget)
-    return _cached_run(encoding, map, data, round(float(pos_noise), 3), round(float(sensor_noise), 3), int(samples), optimizer, int(seed), int(max_epochs),
-                       None if patience is None else int(patience))
+    return _cached_run(
+        encoding,
+        map,
+        data,
+        round(float(pos_noise), 3),
+        round(float(sensor_noise), 3),
+        int(samples),
+        optimizer,
+        int(seed),
+        int(max_epochs),
+        None if patience is None else int(patience),
+    )
 
 
-def joist_panel(encoding="bin", map="default", data="random", pos_noise=0.0, sensor_noise=0.0, samples=2000, optimizer="sgd", seed=0, max_epochs=WIDGET_EPOCHS, patience=None,
-                view: JoistRunView | None = None):
+def joist_panel(
+    encoding="bin",
+    map="default",
+    data="random",
+    pos_noise=0.0,
+    sensor_noise=0.0,
+    samples=2000,
+    optimizer="sgd",
+    seed=0,
+    max_epochs=WIDGET_EPOCHS,
+    patience=None,
+    view: JoistRunView | None = None,
+):
     """Train (or reuse) one network for these settings and draw it.
 
     ``patience`` None: :data:`WIDGET_PATIENCE` epochs for random data, the
@@ -359,13 +411,25 @@ TWIN_DATA = {
     "random": (("random", 0.0, 0.0), "2,000 exact readings at random points"),
     "path": (("path", 0.5, 0.2), "2,000 readings along the route, σ 0.5 in / 0.2"),
 }
-ENCODING_TEXTS = {"continuous": "continuous (x, y)", "binary": "binary (7 + 7 bits)", "bin": "bins (100 + 100 one-hot)",
-                  "bin1d": "1-D bins (across the joists)"}
+ENCODING_TEXTS = {
+    "continuous": "continuous (x, y)",
+    "binary": "binary (7 + 7 bits)",
+    "bin": "bins (100 + 100 one-hot)",
+    "bin1d": "1-D bins (across the joists)",
+}
 _TWIN_VIEWS: dict = {}
 
 
-def joist_twin_figure(encoding="bin", map="default", data="random", samples: int = 2000, optimizer: str = "sgd", seed: int = 0, max_epochs: int = WIDGET_EPOCHS,
-                      random_patience: int | None = None):
+def joist_twin_figure(
+    encoding="bin",
+    map="default",
+    data="random",
+    samples: int = 2000,
+    optimizer: str = "sgd",
+    seed: int = 0,
+    max_epochs: int = WIDGET_EPOCHS,
+    random_patience: int | None = None,
+):
     """One frame of :func:`joist_twin`: train the widget's network for this setting, draw it into this process's view, encode it.
 
     ``random_patience`` is the early-stopping patience of random data (None:
@@ -385,11 +449,15 @@ def describe_joist_run(values: dict, result) -> str:
     run = result[1]
     acc = run.accuracy
     where = f", {acc['crossings']:.1%} near the path's joist crossings (outlined)" if acc.get("crossings") is not None else ""
-    room = {"default": "joists 16 in apart, 2 in wide, along x", "tight": "joists 9 in apart, 1 in wide", "rotated": "joists 12 in apart at 45°"}.get(run.experiment.map, run.experiment.map)
-    return (f"Left: {TWIN_DATA[values['data']][1]} on the {run.experiment.map} room ({room}); plus signs over a joist, dots elsewhere. "
-            f"Middle: the map the {run.experiment.encoding} network learned, red for joist and blue for none: balanced accuracy {acc['balanced']:.1%}, "
-            f"plain {acc['grid']:.1%}{where}. Right: training (solid), validation (dashed) and test (dotted) error per epoch over "
-            f"{run.train.epochs} epochs, the weights of epoch {run.train.best_epoch} kept.")
+    room = {"default": "joists 16 in apart, 2 in wide, along x", "tight": "joists 9 in apart, 1 in wide", "rotated": "joists 12 in apart at 45°"}.get(
+        run.experiment.map, run.experiment.map
+    )
+    return (
+        f"Left: {TWIN_DATA[values['data']][1]} on the {run.experiment.map} room ({room}); plus signs over a joist, dots elsewhere. "
+        f"Middle: the map the {run.experiment.encoding} network learned, red for joist and blue for none: balanced accuracy {acc['balanced']:.1%}, "
+        f"plain {acc['grid']:.1%}{where}. Right: training (solid), validation (dashed) and test (dotted) error per epoch over "
+        f"{run.train.epochs} epochs, the weights of epoch {run.train.best_epoch} kept."
+    )
 
 
 def joist_twin(seed: int = 0, samples: int = 2000, max_epochs: int = 200, random_patience: int = 40):
@@ -408,9 +476,11 @@ def joist_twin(seed: int = 0, samples: int = 2000, max_epochs: int = 200, random
 
     return Twin(
         joist_twin_figure,
-        [select("encoding", tuple(ENCODINGS), "encoding", default="bin", texts=tuple(ENCODING_TEXTS.get(e, e) for e in ENCODINGS)),
-         select("map", ("default", "rotated"), "map", default="default", texts=("default (joists along x)", "rotated (joists at 45°)")),
-         select("data", tuple(TWIN_DATA), "data", default="random", texts=tuple(t for _, t in TWIN_DATA.values()))],
+        [
+            select("encoding", tuple(ENCODINGS), "encoding", default="bin", texts=tuple(ENCODING_TEXTS.get(e, e) for e in ENCODINGS)),
+            select("map", ("default", "rotated"), "map", default="default", texts=("default (joists along x)", "rotated (joists at 45°)")),
+            select("data", tuple(TWIN_DATA), "data", default="random", texts=tuple(t for _, t in TWIN_DATA.values())),
+        ],
         fixed={"samples": samples, "optimizer": "sgd", "seed": seed, "max_epochs": max_epochs, "random_patience": random_patience},
         title="Learning the joist map",
     )
@@ -485,16 +555,29 @@ def edge_readings(run: JoistRun) -> dict:
             other.append(int(np.sum(truth_on != bool(on[b]))))
     counts, other = np.asarray(counts), np.asarray(other)
     share = np.where(counts > 0, other / np.maximum(counts, 1), 0.0)
-    return {"bins": bins, "counts": counts.tolist(), "other": other.tolist(), "mean_count": float(counts.mean()) if len(counts) else 0.0,
-            "other_fraction": float(other.sum() / max(1, counts.sum())), "worst_bin_fraction": float(share.max()) if len(share) else 0.0}
+    return {
+        "bins": bins,
+        "counts": counts.tolist(),
+        "other": other.tolist(),
+        "mean_count": float(counts.mean()) if len(counts) else 0.0,
+        "other_fraction": float(other.sum() / max(1, counts.sum())),
+        "worst_bin_fraction": float(share.max()) if len(share) else 0.0,
+    }
 
 
 def crossing_summary(run: JoistRun) -> dict:
     """What the chapter reports of one path-data run: accuracies, epochs, the joist-angle error and the readings at the joist edges."""
     from msslam_teach.world.builtin import load_map
 
-    out = {"seed": run.seed, "encoding": run.experiment.encoding, "accuracy": dict(run.accuracy), "epochs": run.train.epochs,
-           "best_epoch": run.train.best_epoch, "train_seconds": run.train.seconds, "angle_error_deg": None}
+    out = {
+        "seed": run.seed,
+        "encoding": run.experiment.encoding,
+        "accuracy": dict(run.accuracy),
+        "epochs": run.train.epochs,
+        "best_epoch": run.train.best_epoch,
+        "train_seconds": run.train.seconds,
+        "angle_error_deg": None,
+    }
     if run.angle is not None:
         d = np.mod(run.angle - load_map(run.experiment.map).joists.angle, np.pi)
         out["angle_error_deg"] = float(np.degrees(min(d, np.pi - d)))

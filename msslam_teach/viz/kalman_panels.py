@@ -85,8 +85,14 @@ def plot_gaussian_update(prior_mean: float = 0.0, prior_var: float = 9.0, z: flo
     ax.plot(x, kalman.gaussian_pdf(x, prior_mean, prior_var), "--", color="tab:orange", lw=2, label=f"prior N({prior_mean:g}, {prior_var:g})")
     ax.plot(x, kalman.gaussian_pdf(x, z, meas_var), ":", color="tab:purple", lw=2.2, label=f"likelihood of z = {z:g} (σ² = {meas_var:g})")
     ax.plot(x, kalman.gaussian_pdf(x, mean, var), "-", color="tab:blue", lw=2.2, label=f"posterior N({float(mean):.2f}, {float(var):.2f})")
-    ax.plot(x, kalman.gaussian_pdf(x, prior_mean, prior_var) * kalman.gaussian_pdf(x, z, meas_var), "-.", color="0.4", lw=1.2,
-            label=f"product before normalizing (× 1/{float(scale):.3f})")
+    ax.plot(
+        x,
+        kalman.gaussian_pdf(x, prior_mean, prior_var) * kalman.gaussian_pdf(x, z, meas_var),
+        "-.",
+        color="0.4",
+        lw=1.2,
+        label=f"product before normalizing (× 1/{float(scale):.3f})",
+    )
     for m, style in ((prior_mean, "--"), (z, ":"), (float(mean), "-")):
         ax.axvline(m, color="0.6", lw=0.8, ls=style)
     ax.set_xlabel("position x (in)")
@@ -164,8 +170,7 @@ def plot_consistency(checks: dict):
     fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.9))
     fig.subplots_adjust(left=0.07, right=0.99, bottom=0.13, top=0.91, wspace=0.2)
     styles = (("-", "o", "tab:blue"), ("--", "s", "tab:red"), (":", "^", "tab:green"))
-    for ax, which, dof, title in ((a1, 0, 3, "NEES, averaged over runs (3 degrees of freedom)"),
-                                  (a2, 1, 2, "NIS per landmark reading (2 degrees of freedom)")):
+    for ax, which, dof, title in ((a1, 0, 3, "NEES, averaged over runs (3 degrees of freedom)"), (a2, 1, 2, "NIS per landmark reading (2 degrees of freedom)")):
         first = next(iter(checks.values()))[which]
         steps = np.arange(first.average.size) + (0 if which == 0 else 1)
         ax.fill_between(steps, first.lo, first.hi, color="0.5", alpha=0.25, lw=0, label="95% band (consistent filter)")
@@ -228,8 +233,7 @@ class KF1DFigure:
         ax2.set_ylabel("Kalman gain")
         ax2.legend(loc="upper right", fontsize=7)
         ax2.grid(alpha=0.3)
-        self.canvas.moving(ax.yaxis, self.band, self.band_hi, self.band_lo, self.readings, self.dead, self.est,
-                           self.gain, self.gain_inf, ax.title, ax2.title)
+        self.canvas.moving(ax.yaxis, self.band, self.band_hi, self.band_lo, self.readings, self.dead, self.est, self.gain, self.gain_inf, ax.title, ax2.title)
         self.result = None
 
     def update(self, encoder_sigma: float = 1.0, reading_sigma: float = 1.0, seed: int = 0) -> dict:
@@ -252,13 +256,20 @@ class KF1DFigure:
         lim = nice_bound(1.1 * max(np.abs(line.readings[0] - line.truth[0]).max(), np.abs(dead).max(), two.max()))
         self.ax_err.set_ylim(-lim, lim)
         inside = float(np.mean(np.abs(err) <= two))
-        self.ax_err.set_title(f"encoder σ {encoder_sigma:g} in, reading σ {reading_sigma:g} in: "
-                              f"filter within its 2σ band at {100 * inside:.0f}% of steps", fontsize=9)
+        self.ax_err.set_title(
+            f"encoder σ {encoder_sigma:g} in, reading σ {reading_sigma:g} in: filter within its 2σ band at {100 * inside:.0f}% of steps", fontsize=9
+        )
         self.ax_gain.set_title(f"K∞ = {float(k_inf):.2f}, steady σ = {float(np.sqrt(post_inf)):.2f} in", fontsize=9)
-        self.result = {"line": line, "run": run, "gain_inf": float(k_inf), "sigma_inf": float(np.sqrt(post_inf)),
-                       "inside": inside, "rms_filter": float(np.sqrt(np.mean(err**2))),
-                       "rms_reading": float(np.sqrt(np.mean((line.readings[0] - line.truth[0]) ** 2))),
-                       "final_dead": float(abs(dead[-1]))}
+        self.result = {
+            "line": line,
+            "run": run,
+            "gain_inf": float(k_inf),
+            "sigma_inf": float(np.sqrt(post_inf)),
+            "inside": inside,
+            "rms_filter": float(np.sqrt(np.mean(err**2))),
+            "rms_reading": float(np.sqrt(np.mean((line.readings[0] - line.truth[0]) ** 2))),
+            "final_dead": float(abs(dead[-1])),
+        }
         return self.result
 
     def png(self) -> bytes:
@@ -302,11 +313,13 @@ def draw_kf1d_frame(encoder_sigma: float = 1.0, reading_sigma: float = 1.0, seed
 def describe_kf1d(values: dict, result) -> str:
     """Alt text of one 1-D filter frame."""
     r = result[1]
-    return (f"Left: errors over {len(r['run'].mean[0])} steps with encoder σ {values['encoder_sigma']:g} in and reading σ "
-            f"{values['reading_sigma']:g} in: readings as grey crosses scattered about zero (RMS {r['rms_reading']:.2f} in), dead "
-            f"reckoning as a dotted orange line drifting to {r['final_dead']:.1f} in, and the filter as a solid blue line (RMS "
-            f"{r['rms_filter']:.2f} in) inside its shaded ±2σ band at {100 * r['inside']:.0f}% of steps. Right: the gain of each "
-            f"step falling from the first step and settling on the dashed steady-state line K∞ = {r['gain_inf']:.2f}.")
+    return (
+        f"Left: errors over {len(r['run'].mean[0])} steps with encoder σ {values['encoder_sigma']:g} in and reading σ "
+        f"{values['reading_sigma']:g} in: readings as grey crosses scattered about zero (RMS {r['rms_reading']:.2f} in), dead "
+        f"reckoning as a dotted orange line drifting to {r['final_dead']:.1f} in, and the filter as a solid blue line (RMS "
+        f"{r['rms_filter']:.2f} in) inside its shaded ±2σ band at {100 * r['inside']:.0f}% of steps. Right: the gain of each "
+        f"step falling from the first step and settling on the dashed steady-state line K∞ = {r['gain_inf']:.2f}."
+    )
 
 
 def kf1d_panel(encoder_sigma: float = 1.0, reading_sigma: float = 1.0, seed: int = 0, steps: int = 40):
@@ -337,8 +350,10 @@ def kf1d_twin(seed: int = 0, steps: int = 40):
 
     return Twin(
         draw_kf1d_frame,
-        [slider("encoder_sigma", KF1D_ENCODER, "encoder σ (motion noise)", default=1.0, unit="in"),
-         slider("reading_sigma", KF1D_READING, "reading σ (measurement noise)", default=1.0, unit="in")],
+        [
+            slider("encoder_sigma", KF1D_ENCODER, "encoder σ (motion noise)", default=1.0, unit="in"),
+            slider("reading_sigma", KF1D_READING, "reading σ (measurement noise)", default=1.0, unit="in"),
+        ],
         fixed={"seed": seed, "steps": steps},
         describe=describe_kf1d,
         title="1-D Kalman filter",
@@ -379,8 +394,16 @@ def _geometry(world: str, runs: int, seed: int, encoder_sigma: float, gyro_sigma
     return marks, z_true, seen
 
 
-def ekf_runs(landmarks: int = 11, noise_scale: float = 1.0, r_factor: float = 1.0, runs: int = 20, seed: int = 0,
-             world: str = "default", encoder_sigma: float = 1.0, gyro_sigma: float = 0.005):
+def ekf_runs(
+    landmarks: int = 11,
+    noise_scale: float = 1.0,
+    r_factor: float = 1.0,
+    runs: int = 20,
+    seed: int = 0,
+    world: str = "default",
+    encoder_sigma: float = 1.0,
+    gyro_sigma: float = 0.005,
+):
     """Simulate and filter ``runs`` runs of the route with ``landmarks`` of the room's corners.
 
     Parameters
@@ -419,8 +442,12 @@ def ekf_runs(landmarks: int = 11, noise_scale: float = 1.0, r_factor: float = 1.
     z = z_true + rng.standard_normal(z_true.shape) * np.array([rs, bs])
     z[..., 1] = wrap_angle(z[..., 1])
     sim = replace(base, landmarks=marks, z=z, seen=seen, range_sigma=rs, bearing_sigma=bs)
-    config = kalman.EKFLocalizationConfig(motion=MotionNoise(encoder_sigma=encoder_sigma, gyro_sigma=gyro_sigma), range_sigma=rs,
-                                          bearing_sigma=bs, initial_sigma=tuple(np.sqrt(np.diag(base.initial_cov)))).scaled_R(r_factor)
+    config = kalman.EKFLocalizationConfig(
+        motion=MotionNoise(encoder_sigma=encoder_sigma, gyro_sigma=gyro_sigma),
+        range_sigma=rs,
+        bearing_sigma=bs,
+        initial_sigma=tuple(np.sqrt(np.diag(base.initial_cov))),
+    ).scaled_R(r_factor)
     result = kalman.run_ekf_localization(sim, config)
     return sim, result, kalman.consistency(result.nees, 3)
 
@@ -472,7 +499,9 @@ class EKFFigure:
         (self.est,) = ax.plot([], [], "--", color="tab:blue", lw=1.4, label="estimate (run 1)")
         self.ellipses = LineCollection([], colors="tab:blue", linestyles=":", linewidths=1.1, label="2σ ellipse")
         ax.add_collection(self.ellipses)
-        ax.legend(handles=[self.marks, self.all_corners, self.truth, self.est, self.ellipses], loc="center", bbox_to_anchor=(0.68, 0.68), fontsize=6.5, framealpha=0.9)
+        ax.legend(
+            handles=[self.marks, self.all_corners, self.truth, self.est, self.ellipses], loc="center", bbox_to_anchor=(0.68, 0.68), fontsize=6.5, framealpha=0.9
+        )
         ax2 = self.ax_nees
         self.band = ax2.fill_between([0, 1], [1, 1], [2, 2], color="0.5", alpha=0.25, lw=0, label="95% band of the average")
         (self.band_hi,) = ax2.plot([], [], "--", color="0.3", lw=0.9)
@@ -485,8 +514,9 @@ class EKFFigure:
         ax2.set_ylabel("average NEES (3 degrees of freedom)")
         ax2.grid(alpha=0.3, which="both")
         ax2.legend(handles=[self.nees, self.band, self.expected], loc="upper left", fontsize=7)
-        self.canvas.moving(self.marks, self.truth, self.est, self.ellipses, self.band, self.band_hi, self.band_lo, self.expected,
-                           self.nees, ax.title, ax2.title)
+        self.canvas.moving(
+            self.marks, self.truth, self.est, self.ellipses, self.band, self.band_hi, self.band_lo, self.expected, self.nees, ax.title, ax2.title
+        )
         self.result = None
 
     def update(self, landmarks: int = 11, noise_scale: float = 1.0, r_factor: float = 1.0, runs: int = 20, seed: int = 0) -> dict:
@@ -509,12 +539,20 @@ class EKFFigure:
         self.nees.set_data(steps, np.clip(check.average, 0.1, 1000))
         seen = sim.seen.sum(axis=2).mean()
         text = R_TEXTS[R_FACTORS.index(r_factor)] if r_factor in R_FACTORS else f"R × {r_factor:g}"
-        self.ax_map.set_title(f"{landmarks} landmark{'s' if landmarks != 1 else ''}, {seen:.1f} in view; σ {sim.range_sigma:g} in, "
-                              f"{sim.bearing_sigma:g} rad", fontsize=8.5)
+        self.ax_map.set_title(
+            f"{landmarks} landmark{'s' if landmarks != 1 else ''}, {seen:.1f} in view; σ {sim.range_sigma:g} in, {sim.bearing_sigma:g} rad", fontsize=8.5
+        )
         self.ax_nees.set_title(f"assumes {text}: NEES {check.overall:.2g}, {100 * check.inside:.0f}% of steps in band", fontsize=8.5)
         err = np.hypot(res.error[..., 0], res.error[..., 1])
-        self.result = {"sim": sim, "result": res, "check": check, "in_view": float(seen), "mean_error": float(err.mean()),
-                       "max_error": float(err.max()), "r_text": text}
+        self.result = {
+            "sim": sim,
+            "result": res,
+            "check": check,
+            "in_view": float(seen),
+            "mean_error": float(err.mean()),
+            "max_error": float(err.max()),
+            "r_text": text,
+        }
         return self.result
 
     def png(self) -> bytes:
@@ -551,16 +589,23 @@ def describe_ekf(values: dict, result) -> str:
     """Alt text of one EKF frame."""
     r = result[1]
     c = r["check"]
-    verdict = ("inside the band most of the way" if c.inside >= 0.8 else
-               "above the band: the filter is over-confident" if c.above > c.below else "below the band: the filter is too cautious")
+    verdict = (
+        "inside the band most of the way"
+        if c.inside >= 0.8
+        else "above the band: the filter is over-confident"
+        if c.above > c.below
+        else "below the band: the filter is too cautious"
+    )
     n = values["landmarks"]
     marks = "one corner landmark as a red square" if n == 1 else f"{n} corner landmarks as red squares"
-    return (f"Left: the room with {marks} ({r['in_view']:.1f} in view a step), the true "
-            f"route as a solid green loop, one run's estimate as a dashed blue line and its dotted 2σ ellipses every few steps, with "
-            f"reading noise {values['noise_scale']:g} times 1.5 in and 0.04 rad; the position error averages {r['mean_error']:.1f} in. "
-            f"Right: the NEES averaged over {r['sim'].runs} runs against the step on a log scale, with the shaded "
-            f"95% band and the dotted expected value 3; the filter assumes {r['r_text']} and its NEES, {c.overall:.2g} on average, is "
-            f"{verdict} ({100 * c.inside:.0f}% of steps in the band).")
+    return (
+        f"Left: the room with {marks} ({r['in_view']:.1f} in view a step), the true "
+        f"route as a solid green loop, one run's estimate as a dashed blue line and its dotted 2σ ellipses every few steps, with "
+        f"reading noise {values['noise_scale']:g} times 1.5 in and 0.04 rad; the position error averages {r['mean_error']:.1f} in. "
+        f"Right: the NEES averaged over {r['sim'].runs} runs against the step on a log scale, with the shaded "
+        f"95% band and the dotted expected value 3; the filter assumes {r['r_text']} and its NEES, {c.overall:.2g} on average, is "
+        f"{verdict} ({100 * c.inside:.0f}% of steps in the band)."
+    )
 
 
 def ekf_panel(landmarks: int = 11, noise_scale: float = 1.0, r_factor: float = 1.0, runs: int = 20, seed: int = 0, world: str = "default"):
@@ -575,12 +620,13 @@ def ekf_panel(landmarks: int = 11, noise_scale: float = 1.0, r_factor: float = 1
     controls = {
         "landmarks": w.IntSlider(value=landmarks, min=1, max=n, description="landmarks", **style),
         "noise_scale": w.FloatSlider(value=noise_scale, min=0.25, max=4.0, step=0.25, description="reading noise ×", **style),
-        "r_factor": w.Dropdown(options=list(zip(R_TEXTS, R_FACTORS)), value=r_factor, description="filter assumes", style=style["style"], layout=style["layout"]),
+        "r_factor": w.Dropdown(
+            options=list(zip(R_TEXTS, R_FACTORS)), value=r_factor, description="filter assumes", style=style["style"], layout=style["layout"]
+        ),
         "runs": w.IntSlider(value=runs, min=5, max=50, step=5, description="runs", **style),
         "seed": w.IntSlider(value=seed, min=0, max=50, description="first seed", **style),
     }
-    layout = w.HBox([w.VBox([controls["landmarks"], controls["noise_scale"], controls["r_factor"]]),
-                     w.VBox([controls["runs"], controls["seed"]])])
+    layout = w.HBox([w.VBox([controls["landmarks"], controls["noise_scale"], controls["r_factor"]]), w.VBox([controls["runs"], controls["seed"]])])
     return _live_box(controls, layout, EKFFigure(world))
 
 
@@ -594,9 +640,11 @@ def ekf_twin(runs: int = 20, seed: int = 0):
 
     return Twin(
         draw_ekf_frame,
-        [slider("landmarks", EKF_LANDMARKS, "landmarks (room corners)", default=11),
-         slider("noise_scale", EKF_NOISE, "reading noise × (1.5 in, 0.04 rad)", default=1.0, fmt="{:g}×"),
-         select("r_factor", R_FACTORS[:2], "filter assumes", default=1.0, texts=R_TEXTS[:2])],
+        [
+            slider("landmarks", EKF_LANDMARKS, "landmarks (room corners)", default=11),
+            slider("noise_scale", EKF_NOISE, "reading noise × (1.5 in, 0.04 rad)", default=1.0, fmt="{:g}×"),
+            select("r_factor", R_FACTORS[:2], "filter assumes", default=1.0, texts=R_TEXTS[:2]),
+        ],
         fixed={"runs": runs, "seed": seed},
         describe=describe_ekf,
         title="EKF localization",

@@ -20,7 +20,6 @@ import numpy as np
 from msslam_teach.io.source import RobotSource
 from msslam_teach.world.geometry import wrap_angle
 
-
 _TWIN_FIGURES: dict = {}  # one figure per process for the twins' frames, redrawn for each
 
 LINK_COMMANDS = ("TURN", "DRIVE", "SCAN")
@@ -49,8 +48,8 @@ def link_session(drop: float = 0.05, corrupt: float = 0.05, steps: int = 12, see
     from msslam_teach.experiments.runner import run
     from msslam_teach.io.serial_robot import NoReplyError, SerialRobot
     from msslam_teach.io.virtual_robot import LinkFaults, VirtualRobot, VirtualRobotServer
-    from msslam_teach.sim.route import plan_route
     from msslam_teach.sim.robot import Simulator
+    from msslam_teach.sim.route import plan_route
     from msslam_teach.world.builtin import load_map
 
     if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or not 1 <= steps <= 64:
@@ -145,13 +144,11 @@ class LinkFigure:
         ax0, ax1 = self.axes
         n = 3 * self.steps + 1  # every command, and one for a command that got no reply
         self.kinds = [LINK_COMMANDS[k % 3] for k in range(n)]
-        self.bars = list(ax0.bar(np.arange(n), np.zeros(n), color=[LINK_STYLE[c][0] for c in self.kinds],
-                                 hatch=None, edgecolor="black", lw=0.4))
+        self.bars = list(ax0.bar(np.arange(n), np.zeros(n), color=[LINK_STYLE[c][0] for c in self.kinds], hatch=None, edgecolor="black", lw=0.4))
         for bar, kind in zip(self.bars, self.kinds):
             bar.set_hatch(LINK_STYLE[kind][1] or None)
         (self.cross,) = ax0.plot([], [], "X", color="tab:red", mec="black", ms=9)
-        self.points = {name: ax1.plot([], [], marker, color=col, ms=5, mec="black", mew=0.4, ls="none")[0]
-                       for name, (col, _, marker) in LINK_STYLE.items()}
+        self.points = {name: ax1.plot([], [], marker, color=col, ms=5, mec="black", mew=0.4, ls="none")[0] for name, (col, _, marker) in LINK_STYLE.items()}
         ax0.set_xlim(-0.8, n - 0.2)
         ax0.set_xlabel("command")
         ax0.set_ylabel("tries")
@@ -163,8 +160,11 @@ class LinkFigure:
         ax1.set_xlim(-0.8, n - 0.2)
         ax1.set_xlabel("command")
         ax1.set_ylabel("round trip, ms")
-        ax1.legend(handles=[Line2D([], [], marker=m, color=c, mec="black", mew=0.4, ls="none", label=name) for name, (c, _, m) in LINK_STYLE.items()],
-                   fontsize=7, loc="upper left")
+        ax1.legend(
+            handles=[Line2D([], [], marker=m, color=c, mec="black", mew=0.4, ls="none", label=name) for name, (c, _, m) in LINK_STYLE.items()],
+            fontsize=7,
+            loc="upper left",
+        )
         self.canvas.moving(ax0.yaxis, *self.bars, self.cross, *self.points.values(), ax0.title, ax1.title)
 
     def draw(self, s: dict, drop: float, corrupt: float) -> None:
@@ -204,8 +204,7 @@ class LinkFigure:
         return self.canvas.png()
 
 
-def plot_link_session(drop: float = 0.05, corrupt: float = 0.05, steps: int = 12, seed: int = 0, axes=None, timeout: float = 0.1,
-                      retries: int = 20):
+def plot_link_session(drop: float = 0.05, corrupt: float = 0.05, steps: int = 12, seed: int = 0, axes=None, timeout: float = 0.1, retries: int = 20):
     """Tries and round-trip time of every command of :func:`link_session`.
 
     Returns ``(fig, axes, session)``.
@@ -280,8 +279,10 @@ def describe_link(values: dict, result) -> str:
     """Alt text of one link frame: how many tries the commands took, or where the session stopped."""
     s = result[1]
     n = len(s["tries"])
-    text = (f"Two plots of a session over a link that drops {values['drop']:.0%} and corrupts {values['corrupt']:.0%} of the frames. "
-            f"Left: a bar per command (TURN hatched, DRIVE dotted, SCAN plain) showing its tries: ")
+    text = (
+        f"Two plots of a session over a link that drops {values['drop']:.0%} and corrupts {values['corrupt']:.0%} of the frames. "
+        f"Left: a bar per command (TURN hatched, DRIVE dotted, SCAN plain) showing its tries: "
+    )
     if n:
         text += f"{n} commands, {int((s['tries'] > 1).sum())} of them needing more than one try, at most {int(s['tries'].max())}"
     else:
@@ -291,8 +292,10 @@ def describe_link(values: dict, result) -> str:
     else:
         text += f"; every command ran exactly {s['executions']} time{'s' if s['executions'] != 1 else ''} on the robot."
     if n:
-        text += (f" Right: each command's round trip on a log scale (circles, squares, triangles), median "
-                 f"{np.median(s['rtt_ms']):.1f} ms, at most {s['rtt_ms'].max():.0f} ms.")
+        text += (
+            f" Right: each command's round trip on a log scale (circles, squares, triangles), median "
+            f"{np.median(s['rtt_ms']):.1f} ms, at most {s['rtt_ms'].max():.0f} ms."
+        )
     return text
 
 
@@ -320,8 +323,10 @@ def link_twin(steps: int = 8, seed: int = 0, timeout: float = 0.03):
             _PREFETCHED[_link_key(d, c, steps, seed, timeout)] = s
     return in_process_twin(
         draw_link_frame,
-        [slider("drop", LINK_DROPS, "frames dropped", default=0.05, fmt="{:.0%}"),
-         slider("corrupt", LINK_CORRUPTS, "frames corrupted", default=0.05, fmt="{:.0%}")],
+        [
+            slider("drop", LINK_DROPS, "frames dropped", default=0.05, fmt="{:.0%}"),
+            slider("corrupt", LINK_CORRUPTS, "frames corrupted", default=0.05, fmt="{:.0%}"),
+        ],
         fixed={"steps": steps, "seed": seed, "timeout": timeout},  # timeout: s the host waits for a reply
         title="A session over a lossy link",
     )
@@ -503,13 +508,17 @@ def describe_calibration(values: dict, result) -> str:
     fit, f = result[1], result[2]
     ox, oy = CALIBRATION_OFFSETS[values["offset"]]
     raw = f.raw.get_ydata()
-    text = (f"Left: {len(f.readings.get_xdata())} magnetometer readings (blue dots) along a {values['turn_degrees']:g}° turn, "
-            f"with noise {values['noise']:g} µT, on an arc centred near the true offset ({ox:g}, {oy:g}) µT, away from the origin (black +). ")
+    text = (
+        f"Left: {len(f.readings.get_xdata())} magnetometer readings (blue dots) along a {values['turn_degrees']:g}° turn, "
+        f"with noise {values['noise']:g} µT, on an arc centred near the true offset ({ox:g}, {oy:g}) µT, away from the origin (black +). "
+    )
     if fit is None:
         return text + f"The turn is too short: no circle is fitted. Right: the raw heading error, up to {raw.max():.0f}°."
     cal = f.cal.get_ydata()
-    return text + (f"The fitted circle (solid red) has its centre at ({fit.cx:.1f}, {fit.cy:.1f}) µT. Right: the heading error over a "
-                   f"full turn, up to {raw.max():.0f}° raw (dashed grey) and up to {cal.max():.1f}° with the offset removed (solid red).")
+    return text + (
+        f"The fitted circle (solid red) has its centre at ({fit.cx:.1f}, {fit.cy:.1f}) µT. Right: the heading error over a "
+        f"full turn, up to {raw.max():.0f}° raw (dashed grey) and up to {cal.max():.1f}° with the offset removed (solid red)."
+    )
 
 
 def calibration_twin(seed: int = 0):
@@ -524,9 +533,11 @@ def calibration_twin(seed: int = 0):
 
     return in_process_twin(
         draw_calibration_frame,
-        [select("offset", tuple(CALIBRATION_OFFSETS), "hard-iron offset", default="large (30, -20) µT"),
-         slider("turn_degrees", (90.0, 180.0, 270.0, 360.0), "turn", default=360.0, fmt="{:g}°"),
-         slider("noise", (0.0, 2.0, 8.0), "noise", default=2.0, unit="µT")],
+        [
+            select("offset", tuple(CALIBRATION_OFFSETS), "hard-iron offset", default="large (30, -20) µT"),
+            slider("turn_degrees", (90.0, 180.0, 270.0, 360.0), "turn", default=360.0, fmt="{:g}°"),
+            slider("noise", (0.0, 2.0, 8.0), "noise", default=2.0, unit="µT"),
+        ],
         fixed={"seed": seed},
         title="Hard-iron calibration of the magnetometer",
     )

@@ -76,8 +76,15 @@ def run_with_weights(seed: int = 3, sensors=SENSORS, particles: int = 100, kidna
         w_avg.append(float(np.dot(prior, np.prod(spoke, axis=0))) if spoke else float("nan"))
         clouds.append(pf.particles.poses)
         truth.append(sim.true_pose())
-    return {"weights": weights, "ess": np.asarray(ess), "w_avg": np.asarray(w_avg), "clouds": clouds, "truth": np.asarray(truth),
-            "alarms": list(pf.kidnap_alarms), "pf": pf}
+    return {
+        "weights": weights,
+        "ess": np.asarray(ess),
+        "w_avg": np.asarray(w_avg),
+        "clouds": clouds,
+        "truth": np.asarray(truth),
+        "alarms": list(pf.kidnap_alarms),
+        "pf": pf,
+    }
 
 
 def ess_of(weights) -> float:
@@ -255,5 +262,17 @@ def cloud_nees(clouds, truth) -> np.ndarray:
     return np.einsum("ti,ti->t", e, np.linalg.solve(cov, e[..., None])[..., 0])
 
 
-__all__ = ["run_with_weights", "ess_of", "augmented_mcl", "kld_bound", "occupied_bins", "kld_sample_size", "copy_counts",
-           "systematic_variance", "multinomial_variance", "steps_to_underflow", "effective_sample_size", "cloud_nees"]
+__all__ = [
+    "run_with_weights",
+    "ess_of",
+    "augmented_mcl",
+    "kld_bound",
+    "occupied_bins",
+    "kld_sample_size",
+    "copy_counts",
+    "systematic_variance",
+    "multinomial_variance",
+    "steps_to_underflow",
+    "effective_sample_size",
+    "cloud_nees",
+]

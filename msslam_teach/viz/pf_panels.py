@@ -146,8 +146,16 @@ def _sensor_text(sensors) -> str:
 # ---------------------------------------------------------------------------
 
 
-def plot_prediction_spread(steps: int = 12, particles: int = 300, encoder_sigma: float = 1.0, gyro_sigma: float = 0.005, heading_known: bool = False,
-                           every: int = 3, seed: int = 0, ax=None):
+def plot_prediction_spread(
+    steps: int = 12,
+    particles: int = 300,
+    encoder_sigma: float = 1.0,
+    gyro_sigma: float = 0.005,
+    heading_known: bool = False,
+    every: int = 3,
+    seed: int = 0,
+    ax=None,
+):
     """The particle cloud after 1, 1 + every, ... prediction steps straight along +x.
 
     Alg. 8 (``heading_known=True``) stretches the cloud along the path;
@@ -167,7 +175,9 @@ def plot_prediction_spread(steps: int = 12, particles: int = 300, encoder_sigma:
     ax.set_aspect("equal")
     ax.set_xlabel("x (in)")
     ax.set_ylabel("y (in)")
-    ax.set_title(("Alg. 8 (known heading)" if heading_known else "Alg. 9 (gyro heading)") + f", σ_d = {encoder_sigma:g} in, σ_θ = {gyro_sigma:g} rad", fontsize=9)
+    ax.set_title(
+        ("Alg. 8 (known heading)" if heading_known else "Alg. 9 (gyro heading)") + f", σ_d = {encoder_sigma:g} in, σ_θ = {gyro_sigma:g} rad", fontsize=9
+    )
     ax.legend(fontsize=7, markerscale=3, loc="upper left")
     return ax, clouds
 
@@ -177,8 +187,22 @@ def plot_prediction_spread(steps: int = 12, particles: int = 300, encoder_sigma:
 # ---------------------------------------------------------------------------
 
 
-def run_pf(sensors=PANEL_SENSORS, particles: int = 100, resampler: str = "systematic", interval: int = 1, encoder_sigma: float = 1.0, gyro_sigma: float = 0.005,
-           ir_sigma: float = 1.0, light_sigma: float = 0.1, fusion: str = "product", unknown_start: bool = False, kidnap=None, seed: int = 0, map="default", **options):
+def run_pf(
+    sensors=PANEL_SENSORS,
+    particles: int = 100,
+    resampler: str = "systematic",
+    interval: int = 1,
+    encoder_sigma: float = 1.0,
+    gyro_sigma: float = 0.005,
+    ir_sigma: float = 1.0,
+    light_sigma: float = 0.1,
+    fusion: str = "product",
+    unknown_start: bool = False,
+    kidnap=None,
+    seed: int = 0,
+    map="default",
+    **options,
+):
     """Simulate the route and run the particle filter on it (one seed).
 
     The simulator's noise (``encoder_sigma``, ``gyro_sigma``, ``ir_sigma``,
@@ -190,7 +214,15 @@ def run_pf(sensors=PANEL_SENSORS, particles: int = 100, resampler: str = "system
         With ``extras["algorithm"]`` the filter.
     """
     noise = NoiseConfig(encoder_sigma=encoder_sigma, gyro_sigma=gyro_sigma, ir_sigma=ir_sigma, light_sigma=light_sigma)
-    opts = dict(particles=int(particles), resample=resampler, fusion=fusion, unknown_start=bool(unknown_start), encoder_sigma=encoder_sigma, gyro_sigma=gyro_sigma, noise=noise)
+    opts = dict(
+        particles=int(particles),
+        resample=resampler,
+        fusion=fusion,
+        unknown_start=bool(unknown_start),
+        encoder_sigma=encoder_sigma,
+        gyro_sigma=gyro_sigma,
+        noise=noise,
+    )
     if int(interval) > 1:
         opts.update(resampling="interval", interval=int(interval))
     opts.update(options)
@@ -214,7 +246,7 @@ def plot_error_comparison(results: dict, ax=None):
     ax = _axes(ax, (7, 3))
     for i, (label, r) in enumerate(results.items()):
         e = position_errors(r.estimates, r.truth)
-        ax.plot(np.arange(len(e)), e, LINESTYLES[i % len(LINESTYLES)], label=f"{label} (MSE {np.mean(e ** 2):.2f} in²)")
+        ax.plot(np.arange(len(e)), e, LINESTYLES[i % len(LINESTYLES)], label=f"{label} (MSE {np.mean(e**2):.2f} in²)")
     ax.set_xlabel("step")
     ax.set_ylabel("position error (in)")
     ax.grid(alpha=0.3)
@@ -252,12 +284,12 @@ class PFRunView:
         self.ax_map = fig.add_axes([0.05, 0.11, 0.33, 0.81])
         self.ax_err = fig.add_axes([0.54, 0.12, 0.44, 0.79])
         plot_map(world, ax=self.ax_map, route=False)
-        self.cloud, = self.ax_map.plot([], [], ".", color="tab:purple", ms=2, alpha=0.5, label="particles")
-        self.truth, = self.ax_map.plot([], [], "-", color="tab:green", lw=2, label="truth")
-        self.estimate, = self.ax_map.plot([], [], "--", color="tab:blue", lw=1.5, label="estimate")
+        (self.cloud,) = self.ax_map.plot([], [], ".", color="tab:purple", ms=2, alpha=0.5, label="particles")
+        (self.truth,) = self.ax_map.plot([], [], "-", color="tab:green", lw=2, label="truth")
+        (self.estimate,) = self.ax_map.plot([], [], "--", color="tab:blue", lw=1.5, label="estimate")
         self.ax_map.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=7, markerscale=1.5)
         self.map_title = self.ax_map.set_title(" ", fontsize=9)
-        self.error, = self.ax_err.plot([], [], "-", color="tab:blue", label="position error")
+        (self.error,) = self.ax_err.plot([], [], "-", color="tab:blue", label="position error")
         self.ax_err.set_xlabel("step")
         self.ax_err.set_ylabel("position error (in)")
         self.ax_err.grid(alpha=0.3)
@@ -285,12 +317,23 @@ class PFRunView:
         every = "every step" if int(interval) <= 1 else f"every {int(interval)} steps"
         label = ", ".join(sensors) if sensors else "no sensor"
         self.map_title.set_text(f"{particles} particles, {resampler}, resample {every}")
-        self.err_title.set_text(f"{label}: MSE {np.mean(e ** 2):.2f} in², largest error {e.max():.1f} in")
+        self.err_title.set_text(f"{label}: MSE {np.mean(e**2):.2f} in², largest error {e.max():.1f} in")
         return self.figure
 
 
-def plot_pf_run(sensors=PANEL_SENSORS, particles: int = 100, resampler: str = "systematic", interval: int = 1, encoder_sigma: float = 1.0, ir_sigma: float = 1.0,
-                light_sigma: float = 0.1, fusion: str = "product", seed: int = 0, map="default", view: PFRunView | None = None):
+def plot_pf_run(
+    sensors=PANEL_SENSORS,
+    particles: int = 100,
+    resampler: str = "systematic",
+    interval: int = 1,
+    encoder_sigma: float = 1.0,
+    ir_sigma: float = 1.0,
+    light_sigma: float = 0.1,
+    fusion: str = "product",
+    seed: int = 0,
+    map="default",
+    view: PFRunView | None = None,
+):
     """The widget's figure: tracked path on the map and error per step.
 
     Parameters
@@ -323,9 +366,11 @@ def describe_pf_run(values: dict, result) -> str:
     interval = int(values.get("interval", 1))
     every = "every step" if interval <= 1 else f"every {interval} steps"
     e = position_errors(run.estimates, run.truth)
-    return (f"Left: the room with the true path (solid green), the particle filter's estimate (dashed blue) and its final cloud of {n} "
-            f"particles (purple dots); the particles are weighted by {_sensor_text(sensors)} and resampled {every}. Right: the position "
-            f"error per step, mean squared error {np.mean(e ** 2):.2f} in², largest {e.max():.1f} in at step {int(np.argmax(e))}.")
+    return (
+        f"Left: the room with the true path (solid green), the particle filter's estimate (dashed blue) and its final cloud of {n} "
+        f"particles (purple dots); the particles are weighted by {_sensor_text(sensors)} and resampled {every}. Right: the position "
+        f"error per step, mean squared error {np.mean(e**2):.2f} in², largest {e.max():.1f} in at step {int(np.argmax(e))}."
+    )
 
 
 class _Panel:
@@ -374,8 +419,10 @@ class PFPanel(_vbox(), _Panel):
         c["ir_sigma"] = w.FloatSlider(value=ir_sigma, min=0.0, max=5.0, step=0.1, description="IR σ (in)", **slider)
         c["light_sigma"] = w.FloatSlider(value=light_sigma, min=0.01, max=0.5, step=0.01, description="light σ (rad)", **slider)
         c["seed"] = w.IntSlider(value=seed, min=0, max=50, description="seed", **slider)
-        rows = [w.HBox([c[n] for n in PANEL_SENSORS]),
-                w.HBox([w.VBox([c["particles"], c["resampler"], c["interval"]]), w.VBox([c["encoder_sigma"], c["ir_sigma"], c["light_sigma"], c["seed"]])])]
+        rows = [
+            w.HBox([c[n] for n in PANEL_SENSORS]),
+            w.HBox([w.VBox([c["particles"], c["resampler"], c["interval"]]), w.VBox([c["encoder_sigma"], c["ir_sigma"], c["light_sigma"], c["seed"]])]),
+        ]
         super().__init__(self._build(c, rows))
         self.redraw()
 
@@ -425,9 +472,13 @@ def pf_twin(seed: int = 3, map="default"):
 
     return Twin(
         pf_twin_figure,
-        [select("sensors", PF_TWIN_SENSORS, "sensors", default=PANEL_SENSORS, texts=("none (odometry only)", "IR only", "joist, light and compass", "all four")),
-         slider("particles", (10, 100, 1000), "particles", default=100),
-         select("interval", (1, 5), "resampling", default=1, texts=("every step", "every 5 steps"))],
+        [
+            select(
+                "sensors", PF_TWIN_SENSORS, "sensors", default=PANEL_SENSORS, texts=("none (odometry only)", "IR only", "joist, light and compass", "all four")
+            ),
+            slider("particles", (10, 100, 1000), "particles", default=100),
+            select("interval", (1, 5), "resampling", default=1, texts=("every step", "every 5 steps")),
+        ],
         fixed={"seed": seed, "map": map, "resampler": "systematic", "encoder_sigma": 1.0, "ir_sigma": 1.0, "light_sigma": 0.1},
         title="Particle filter on the route",
     )
@@ -583,18 +634,18 @@ class CloudView:
         first = len(ax.lines)
         plot_map(world, ax=ax, joists=False, route=False)
         room = ax.lines[first:]  # drawn over the image, so they move with it when blitting
-        self.cloud, = ax.plot([], [], ".", color="tab:purple", ms=3, alpha=0.6, label="particles")
-        self.robot, = ax.plot([], [], "o", mfc="none", mec="tab:green", ms=12, mew=2, label="robot")
-        self.est, = ax.plot([], [], "x", color="tab:blue", ms=10, mew=2, label="estimate")
+        (self.cloud,) = ax.plot([], [], ".", color="tab:purple", ms=3, alpha=0.6, label="particles")
+        (self.robot,) = ax.plot([], [], "o", mfc="none", mec="tab:green", ms=12, mew=2, label="robot")
+        (self.est,) = ax.plot([], [], "x", color="tab:blue", ms=10, mew=2, label="estimate")
         ax.legend(loc="upper left", bbox_to_anchor=(1.02, 1.0), fontsize=7, markerscale=0.8)
         self.title = ax.set_title(" ", fontsize=9)
         self.canvas = _in_place(fig, blit)
         self.canvas.moving(self.image, *room, self.cloud, self.robot, self.est, self.title)
         if errors:
             self.ax_err = ae = fig.add_axes([0.59, 0.12, 0.39, 0.78])
-            self.whole, = ae.plot([], [], ":", color="gray", lw=1, label="whole run")
-            self.so_far, = ae.plot([], [], "-", color="tab:blue", lw=1.8, label="up to this step")
-            self.now, = ae.plot([], [], "o", color="tab:blue", ms=6)
+            (self.whole,) = ae.plot([], [], ":", color="gray", lw=1, label="whole run")
+            (self.so_far,) = ae.plot([], [], "-", color="tab:blue", lw=1.8, label="up to this step")
+            (self.now,) = ae.plot([], [], "o", color="tab:blue", ms=6)
             self.jump = ae.axvline(0, color="tab:red", ls=":", lw=1.5, label="kidnapped")
             self.alarm = ae.axvline(0, color="tab:orange", ls="--", lw=1.5, label="alarm")
             ae.set_xlabel("step")
@@ -657,16 +708,20 @@ def describe_cloud_frame(hist, k: int, what: str) -> str:
     p = f["particles"]
     t = f["step"]
     when = "Before the first step" if t < 0 else f"After step {t}"
-    text = (f"{when} of {what}: {p.n} particles (purple dots) spread {_spread(p):.0f} in (RMS) around their mean; the estimate "
-            f"(blue cross) is {_frame_error(f):.1f} in from the robot (green circle) at ({f['truth'][0]:.0f}, {f['truth'][1]:.0f}).")
+    text = (
+        f"{when} of {what}: {p.n} particles (purple dots) spread {_spread(p):.0f} in (RMS) around their mean; the estimate "
+        f"(blue cross) is {_frame_error(f):.1f} in from the robot (green circle) at ({f['truth'][0]:.0f}, {f['truth'][1]:.0f})."
+    )
     if f["scan"] is not None:
         text += " Grey shading: where this step's readings fit, the fused probability map."
     kid = hist.get("kidnap")
     if kid is not None and t >= 0:
         alarms = [a for a in hist["pf"].kidnap_alarms if a <= t]
-        text += (f" Right: the position error up to this step ({hist['errors'][t]:.1f} in now)"
-                 + (f"; the robot was carried off at step {kid[0]}" if t >= kid[0] else f"; the kidnapping comes at step {kid[0]}")
-                 + (f", the alarm came at step {alarms[0]}." if alarms else "."))
+        text += (
+            f" Right: the position error up to this step ({hist['errors'][t]:.1f} in now)"
+            + (f"; the robot was carried off at step {kid[0]}" if t >= kid[0] else f"; the kidnapping comes at step {kid[0]}")
+            + (f", the alarm came at step {alarms[0]}." if alarms else ".")
+        )
     return text
 
 
@@ -697,8 +752,14 @@ def unknown_start_frames(injection_source: str = "map", seed: int = 1, steps: in
     """The frames of an unknown start (before the first step, then ``steps`` steps): what :func:`unknown_start_twin` plays."""
     hist = cloud_history(seed, SENSORS, particles, None, map, unknown_start=True, injection_source=injection_source)
     view = shared_view("cloud", (map, False), lambda: CloudView(hist["pf"].world))
-    return cloud_frames(hist, 0, steps, what=f"an unknown start, new particles {UNKNOWN_SOURCES[injection_source]}", view=view,
-                        label=f"new particles {UNKNOWN_SOURCES[injection_source]}")
+    return cloud_frames(
+        hist,
+        0,
+        steps,
+        what=f"an unknown start, new particles {UNKNOWN_SOURCES[injection_source]}",
+        view=view,
+        label=f"new particles {UNKNOWN_SOURCES[injection_source]}",
+    )
 
 
 def unknown_start_twin(seed: int = 1, steps: int = 20, particles: int = 100, map="default"):
@@ -708,8 +769,10 @@ def unknown_start_twin(seed: int = 1, steps: int = 20, particles: int = 100, map
     n = int(steps) + 1
     return Twin(
         unknown_start_frames,
-        [select("injection_source", tuple(UNKNOWN_SOURCES), "new particles", default="map", texts=tuple(UNKNOWN_SOURCES.values())),
-         player("frame", n, "step", texts=["start"] + [str(k) for k in range(int(steps))])],
+        [
+            select("injection_source", tuple(UNKNOWN_SOURCES), "new particles", default="map", texts=tuple(UNKNOWN_SOURCES.values())),
+            player("frame", n, "step", texts=["start"] + [str(k) for k in range(int(steps))]),
+        ],
         fixed={"seed": seed, "steps": int(steps), "particles": particles, "map": map},
         title="Unknown start: the cloud over the probability map",
     )
@@ -759,8 +822,10 @@ class CloudPanel(_vbox()):
         self.redraws = 0
         self.output = w.Output()
         n = self.last - self.first
-        self.controls = {"step": w.IntSlider(value=0, min=0, max=n, description="frame", continuous_update=True),
-                         "play": w.Play(value=0, min=0, max=n, interval=400, description="play")}
+        self.controls = {
+            "step": w.IntSlider(value=0, min=0, max=n, description="frame", continuous_update=True),
+            "play": w.Play(value=0, min=0, max=n, interval=400, description="play"),
+        }
         w.jslink((self.controls["play"], "value"), (self.controls["step"], "value"))
         rows = [self.controls["play"], self.controls["step"]]
         if kind == "unknown":
@@ -850,8 +915,12 @@ class UnknownStartTrial:
         r = simulate_run("default", self.sensors, seed, "pf", method_options=dict(self.options))
         e = position_errors(r.estimates, r.truth)
         t = converged_index(e, start=0, tolerance=5.0, hold=3)
-        return {"steps": -1 if t is None else int(t), "alarms": [int(a) for a in r.extras["algorithm"].kidnap_alarms],
-                "errors": e.tolist(), "truth": r.truth[:, :2].tolist()}
+        return {
+            "steps": -1 if t is None else int(t),
+            "alarms": [int(a) for a in r.extras["algorithm"].kidnap_alarms],
+            "errors": e.tolist(),
+            "truth": r.truth[:, :2].tolist(),
+        }
 
 
 class KidnapTrial:
@@ -914,7 +983,7 @@ def plot_cross_covariance(before, after, ax=None, circular: bool = False):
     ax.axvline(x[k], color="tab:red", ls=":")
     turn = np.degrees(turn_from_scans(before, after))
     ax.set_title(f"peak at index {x[k]} → turn {turn:.1f}°", fontsize=9)
-    ax.set_xlabel("index (zero lag at %d)" % (0 if circular else n))
+    ax.set_xlabel(f"index (zero lag at {0 if circular else n})")
     ax.set_ylabel("cross-covariance")
     ax.grid(alpha=0.3)
     return ax, turn
@@ -943,11 +1012,25 @@ def light_turn_data(turn_deg: float = 72.0, two_sources: bool = True, noise_sigm
         raise ValueError(f"turn_deg must be between 1 and 180 degrees, got {turn_deg!r}")
     before, after = light_scan_pair(turn_deg, two_sources, noise_sigma, seed)
     world = load_map("default")
-    tracked = track_turn(np.radians(turn_deg), (40.0, 50.0, 0.3), default_sources(two_sources), slip_sigma=slip_sigma,
-                         scan_config=LightScanConfig(noise_sigma=noise_sigma), rng=np.random.default_rng(seed), walls=world.walls)
+    tracked = track_turn(
+        np.radians(turn_deg),
+        (40.0, 50.0, 0.3),
+        default_sources(two_sources),
+        slip_sigma=slip_sigma,
+        scan_config=LightScanConfig(noise_sigma=noise_sigma),
+        rng=np.random.default_rng(seed),
+        walls=world.walls,
+    )
     lags, cov = cross_covariance(before, after, circular=False)
-    return {"before": before, "after": after, "lags": lags, "cov": cov, "scan_turn_deg": float(np.degrees(turn_from_scans(before, after))),
-            "tracked": tracked, "turn_deg": float(turn_deg)}
+    return {
+        "before": before,
+        "after": after,
+        "lags": lags,
+        "cov": cov,
+        "scan_turn_deg": float(np.degrees(turn_from_scans(before, after))),
+        "tracked": tracked,
+        "turn_deg": float(turn_deg),
+    }
 
 
 def _padded(lo: float, hi: float, pad: float = 0.05):
@@ -968,21 +1051,21 @@ class LightTurnView:
         gs = fig.add_gridspec(1, 3, left=0.045, right=0.99, bottom=0.16, top=0.9, wspace=0.22)
         self.axes = [fig.add_subplot(gs[0, i]) for i in range(3)]
         a0, a1, a2 = self.axes
-        self.before, = a0.plot([], [], "-", label="before the turn")
-        self.after, = a0.plot([], [], "--", label="after the turn")
+        (self.before,) = a0.plot([], [], "-", label="before the turn")
+        (self.after,) = a0.plot([], [], "--", label="after the turn")
         a0.set_xlabel("sensor angle from the heading (deg)")
         a0.set_ylabel("intensity")
         a0.set_xlim(0, 360)
         a0.legend(fontsize=8, loc="upper right")
         a0.grid(alpha=0.3)
-        self.cov, = a1.plot([], [], "-")
+        (self.cov,) = a1.plot([], [], "-")
         self.peak = a1.axvline(0, color="tab:red", ls=":")
         self.cov_title = a1.set_title(" ", fontsize=9)
         a1.set_ylabel("cross-covariance")
         a1.grid(alpha=0.3)
-        self.true, = a2.plot([], [], "-", color="tab:green", lw=2, label="true turn")
-        self.est, = a2.plot([], [], "--", color="tab:blue", label="tracker estimate")
-        self.cmd, = a2.plot([], [], ":", color="gray", label="commands alone")
+        (self.true,) = a2.plot([], [], "-", color="tab:green", lw=2, label="true turn")
+        (self.est,) = a2.plot([], [], "--", color="tab:blue", label="tracker estimate")
+        (self.cmd,) = a2.plot([], [], ":", color="gray", label="commands alone")
         self.target = a2.axhline(0, color="tab:red", ls="-.", lw=0.8, label="wanted turn")
         a2.set_xlabel("turn interval")
         a2.set_ylabel("turn (deg)")
@@ -1027,7 +1110,9 @@ class LightTurnView:
         return self.figure
 
 
-def plot_light_turn(turn_deg: float = 72.0, two_sources: bool = True, noise_sigma: float = 0.05, slip_sigma: float = 0.15, seed: int = 0, view: LightTurnView | None = None):
+def plot_light_turn(
+    turn_deg: float = 72.0, two_sources: bool = True, noise_sigma: float = 0.05, slip_sigma: float = 0.15, seed: int = 0, view: LightTurnView | None = None
+):
     """Appendix A1's widget figure: the two scans, their cross-covariance and a tracked turn.
 
     Returns
@@ -1046,11 +1131,13 @@ def describe_light_turn(values: dict, result) -> str:
     d = result[2]
     tr = d["tracked"]
     sources = "the lamp and the window" if values.get("two_sources", True) else "the lamp only"
-    return (f"Three panels for a {d['turn_deg']:g}° turn with {sources}, sensor noise σ {values.get('noise_sigma', 0.05):g} and wheel slip σ "
-            f"{values.get('slip_sigma', 0.15):g}. Left: the light scan before (solid) and after (dashed) the turn against the sensor angle. "
-            f"Middle: their cross-covariance, peaking (dotted line) at a turn of {d['scan_turn_deg']:.1f}°. Right: the Alg. 10 tracker turning "
-            f"in steps: true turn (solid green) {np.degrees(tr['true_turn']):.1f}°, tracked (dashed blue) {np.degrees(tr['estimate']):.1f}°, "
-            f"the commands alone (dotted grey) {np.degrees(tr['commanded']):.1f}°.")
+    return (
+        f"Three panels for a {d['turn_deg']:g}° turn with {sources}, sensor noise σ {values.get('noise_sigma', 0.05):g} and wheel slip σ "
+        f"{values.get('slip_sigma', 0.15):g}. Left: the light scan before (solid) and after (dashed) the turn against the sensor angle. "
+        f"Middle: their cross-covariance, peaking (dotted line) at a turn of {d['scan_turn_deg']:.1f}°. Right: the Alg. 10 tracker turning "
+        f"in steps: true turn (solid green) {np.degrees(tr['true_turn']):.1f}°, tracked (dashed blue) {np.degrees(tr['estimate']):.1f}°, "
+        f"the commands alone (dotted grey) {np.degrees(tr['commanded']):.1f}°."
+    )
 
 
 class LightTurnPanel(_vbox(), _Panel):
@@ -1098,9 +1185,11 @@ def light_turn_twin(turn_deg: float = 72.0, seed: int = 0):
 
     return Twin(
         light_turn_twin_figure,
-        [toggle("two_sources", "two light sources", default=True),
-         slider("noise_sigma", (0.05, 0.2, 0.5), "sensor noise σ", default=0.05),
-         slider("slip_sigma", (0.0, 0.15, 0.4), "wheel slip σ", default=0.15)],
+        [
+            toggle("two_sources", "two light sources", default=True),
+            slider("noise_sigma", (0.05, 0.2, 0.5), "sensor noise σ", default=0.05),
+            slider("slip_sigma", (0.0, 0.15, 0.4), "wheel slip σ", default=0.15),
+        ],
         fixed={"turn_deg": float(turn_deg), "seed": seed},
         title="Turning with a light sensor",
     )
@@ -1132,10 +1221,47 @@ REDRAW_CASES = [
 
 
 __all__ = [
-    "worker_pool", "plot_prediction_spread", "run_pf", "plot_tracked_path", "plot_error_comparison", "plot_heading", "PFRunView", "plot_pf_run", "describe_pf_run",
-    "PFPanel", "pf_panel", "pf_twin", "pf_twin_figure", "cloud_image", "plot_cloud", "cloud_history", "snapshots", "plot_snapshots", "CloudView",
-    "describe_cloud_frame", "cloud_frames", "unknown_start_frames", "unknown_start_twin", "kidnap_frames", "kidnap_twin", "CloudPanel", "cloud_panel",
-    "convergence_movie", "UnknownStartTrial", "KidnapTrial", "light_scan_pair", "plot_light_scans", "plot_cross_covariance", "plot_turn_tracking",
-    "light_turn_data", "LightTurnView", "plot_light_turn", "describe_light_turn", "LightTurnPanel", "light_turn_panel", "light_turn_twin",
-    "light_turn_twin_figure", "REDRAW_CASES",
+    "worker_pool",
+    "plot_prediction_spread",
+    "run_pf",
+    "plot_tracked_path",
+    "plot_error_comparison",
+    "plot_heading",
+    "PFRunView",
+    "plot_pf_run",
+    "describe_pf_run",
+    "PFPanel",
+    "pf_panel",
+    "pf_twin",
+    "pf_twin_figure",
+    "cloud_image",
+    "plot_cloud",
+    "cloud_history",
+    "snapshots",
+    "plot_snapshots",
+    "CloudView",
+    "describe_cloud_frame",
+    "cloud_frames",
+    "unknown_start_frames",
+    "unknown_start_twin",
+    "kidnap_frames",
+    "kidnap_twin",
+    "CloudPanel",
+    "cloud_panel",
+    "convergence_movie",
+    "UnknownStartTrial",
+    "KidnapTrial",
+    "light_scan_pair",
+    "plot_light_scans",
+    "plot_cross_covariance",
+    "plot_turn_tracking",
+    "light_turn_data",
+    "LightTurnView",
+    "plot_light_turn",
+    "describe_light_turn",
+    "LightTurnPanel",
+    "light_turn_panel",
+    "light_turn_twin",
+    "light_turn_twin_figure",
+    "REDRAW_CASES",
 ]

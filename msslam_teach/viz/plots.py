@@ -295,7 +295,13 @@ def plot_scan(scan, pose, ax=None, color="tab:red"):
     ax = _axes(ax)
     pts = scan.endpoints(pose)
     if len(pts):
-        ax.plot(np.column_stack([np.full(len(pts), pose[0]), pts[:, 0]]).T, np.column_stack([np.full(len(pts), pose[1]), pts[:, 1]]).T, color=color, lw=0.3, alpha=0.3)
+        ax.plot(
+            np.column_stack([np.full(len(pts), pose[0]), pts[:, 0]]).T,
+            np.column_stack([np.full(len(pts), pose[1]), pts[:, 1]]).T,
+            color=color,
+            lw=0.3,
+            alpha=0.3,
+        )
         ax.plot(pts[:, 0], pts[:, 1], ".", color=color, ms=3)
     return ax
 
@@ -345,8 +351,10 @@ class MapView(Visualization):
         n = min(len(truth), len(est))
         if n:
             gap = float(np.hypot(*(est[n - 1, :2] - truth[n - 1, :2])))
-            text += (f", the true path (solid green) and the estimated path (dashed blue) over the first {n} steps; "
-                     f"the estimate ends {gap:.1f} in from the true position")
+            text += (
+                f", the true path (solid green) and the estimated path (dashed blue) over the first {n} steps; "
+                f"the estimate ends {gap:.1f} in from the true position"
+            )
         elif len(truth):
             text += f", the true path (solid green) over the first {len(truth)} steps"
         if snapshot.get("particles"):
@@ -376,5 +384,4 @@ class ErrorView(Visualization):
         if not n:
             return "An empty plot of the position error."
         err = np.hypot(*(e[:n, :2] - t[:n, :2]).T)
-        return (f"The position error against the step for the first {n} steps: {err[-1]:.1f} in at the last, "
-                f"{err.max():.1f} in at most.")
+        return f"The position error against the step for the first {n} steps: {err[-1]:.1f} in at the last, {err.max():.1f} in at most."

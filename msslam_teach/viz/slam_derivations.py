@@ -134,8 +134,14 @@ def find_loop_closure(run, lap_steps: int, early: int = 16, tolerance: float = C
         again = [k for k in sightings[t] if k in early_corners]
         if again:
             k = min(again, key=first.get)
-            return {"step": t, "corner": k, "position": corners[k].copy(), "first_seen": first[k],
-                    "early_corners": early_corners, "early_positions": corners[early_corners].copy()}
+            return {
+                "step": t,
+                "corner": k,
+                "position": corners[k].copy(),
+                "first_seen": first[k],
+                "early_corners": early_corners,
+                "early_positions": corners[early_corners].copy(),
+            }
     return None
 
 
@@ -208,19 +214,32 @@ def loop_closure_runs(seed: int = 0, laps: int = 2, early: int = 16, radius: flo
     hook = ForgetLandmarks(closure["early_positions"], after_step=lap_steps, radius=radius)
     hooks = list(options.pop("hooks", None) or []) + [hook]
     forgot = run_slam(("ir",), seed=seed, map=world, hooks=hooks, name="IR only, first corners forgotten", **options)
-    return {"run": run, "forgot": forgot, "lap_steps": lap_steps, "closure": closure, "removed": hook.removed,
-            "error": run.errors, "forgot_error": forgot.errors,
-            "spread": _cloud_spread(run.particles), "forgot_spread": _cloud_spread(forgot.particles)}
+    return {
+        "run": run,
+        "forgot": forgot,
+        "lap_steps": lap_steps,
+        "closure": closure,
+        "removed": hook.removed,
+        "error": run.errors,
+        "forgot_error": forgot.errors,
+        "spread": _cloud_spread(run.particles),
+        "forgot_spread": _cloud_spread(forgot.particles),
+    }
 
 
 def closure_window(res: dict, steps: int = 12) -> dict:
     """Mean position error and cloud spread over the ``steps`` steps from the closure on, kept map against forgotten."""
     t = int(res["closure"]["step"])
     w = slice(t, t + int(steps))
-    return {"kept_error": float(np.mean(res["error"][w])), "forgot_error": float(np.mean(res["forgot_error"][w])),
-            "kept_spread": float(np.mean(res["spread"][w])), "forgot_spread": float(np.mean(res["forgot_spread"][w])),
-            "error_at_closure": float(res["error"][t]), "min_error_after": float(np.min(res["error"][w])),
-            "min_error_step": int(t + np.argmin(res["error"][w]))}
+    return {
+        "kept_error": float(np.mean(res["error"][w])),
+        "forgot_error": float(np.mean(res["forgot_error"][w])),
+        "kept_spread": float(np.mean(res["spread"][w])),
+        "forgot_spread": float(np.mean(res["forgot_spread"][w])),
+        "error_at_closure": float(res["error"][t]),
+        "min_error_after": float(np.min(res["error"][w])),
+        "min_error_step": int(t + np.argmin(res["error"][w])),
+    }
 
 
 def plot_loop_closure(res: dict, fig=None):
@@ -247,8 +266,7 @@ def plot_loop_closure(res: dict, fig=None):
     ax_map.plot(forgot.estimates[L:, 0], forgot.estimates[L:, 1], ":", color="tab:red", lw=1.8, label="lap 2 estimate, first corners forgotten")
     ep = c["early_positions"]
     ax_map.plot(ep[:, 0], ep[:, 1], marker="X", ms=11, color="black", mec="white", ls="none", label="corners mapped in the first steps")
-    for step, marker, label in ((c["first_seen"], "o", f"first seen (step {c['first_seen'] + 1})"),
-                                (c["step"], "s", f"seen again (step {c['step'] + 1})")):
+    for step, marker, label in ((c["first_seen"], "o", f"first seen (step {c['first_seen'] + 1})"), (c["step"], "s", f"seen again (step {c['step'] + 1})")):
         ax_map.plot(*t[step, :2], marker=marker, ms=9, mfc="none", mec="black", mew=1.6, ls="none", label=label)
         ax_map.plot([t[step, 0], c["position"][0]], [t[step, 1], c["position"][1]], "-", color="black", lw=0.8, alpha=0.6)
     handles, labels = ax_map.get_legend_handles_labels()

@@ -39,8 +39,9 @@ import io
 import itertools
 import json
 import os
-from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
 
 BUILD_ENV = "MSSLAM_BOOK_BUILD"
 KINDS = ("slider", "select", "toggle", "player")
@@ -185,7 +186,7 @@ def _figure_of(result):
     if isinstance(result, (tuple, list)) and result and isinstance(result[0], Figure):
         rest = tuple(result[1:])
         return result[0], (rest[0] if len(rest) == 1 else rest)
-    if hasattr(result, "figure") and isinstance(getattr(result, "figure"), Figure):
+    if hasattr(result, "figure") and isinstance(result.figure, Figure):
         return result.figure, result
     raise TypeError(f"a twin's drawing function must return a matplotlib Figure (or a tuple starting with one), got {type(result).__name__}")
 
@@ -201,7 +202,7 @@ def _render(draw, fixed, params, describe, dpi, has_player):
     result = draw(**fixed, **params)
     items = list(result) if has_player else [result]
     frames = []
-    for k, item in enumerate(items):
+    for item in items:
         if isinstance(item, Frame):  # already encoded (e.g. one figure redrawn frame by frame)
             frames.append(item)
             continue
@@ -296,8 +297,17 @@ class Twin:
         Worker processes (see :func:`default_jobs`).
     """
 
-    def __init__(self, draw: Callable, controls: Sequence[Control], *, fixed: dict | None = None,
-                 describe: Callable[[dict, Any], str] | None = None, title: str = "", dpi: int = 80, jobs: int | None = None):
+    def __init__(
+        self,
+        draw: Callable,
+        controls: Sequence[Control],
+        *,
+        fixed: dict | None = None,
+        describe: Callable[[dict, Any], str] | None = None,
+        title: str = "",
+        dpi: int = 80,
+        jobs: int | None = None,
+    ):
         controls = tuple(controls)
         if not controls:
             raise ValueError("a twin needs at least one control")
@@ -378,8 +388,7 @@ class Twin:
         """Plain text: precomputed, over which values, what was held fixed."""
         n = len(self.combinations())
         if not self.settings:  # an animation alone
-            text = (f"An animation of {len(self.player.values)} frames, precomputed when the book was built: "
-                    "play, pause or step through it, no kernel needed.")
+            text = f"An animation of {len(self.player.values)} frames, precomputed when the book was built: play, pause or step through it, no kernel needed."
         else:
             grid = " × ".join(f"{c.label} ∈ {{{', '.join(c.texts)}}}" for c in self.settings)
             text = f"Precomputed when the book was built, without a kernel: {grid}"
@@ -403,13 +412,17 @@ class Twin:
             cid = f"{uid}-c{i}"
             label = html.escape(c.label)
             if c.kind in ("slider", "player"):
-                rng = (f'<input type="range" id="{cid}" data-control="{i}" min="0" max="{len(c.values) - 1}" step="1" '
-                       f'value="{c.default}" aria-valuetext="{html.escape(c.texts[c.default])}">'
-                       f'<output for="{cid}" id="{cid}-out">{html.escape(c.texts[c.default])}</output>')
+                rng = (
+                    f'<input type="range" id="{cid}" data-control="{i}" min="0" max="{len(c.values) - 1}" step="1" '
+                    f'value="{c.default}" aria-valuetext="{html.escape(c.texts[c.default])}">'
+                    f'<output for="{cid}" id="{cid}-out">{html.escape(c.texts[c.default])}</output>'
+                )
                 if c.kind == "player":
-                    buttons = (f'<button type="button" data-action="prev" aria-controls="{uid}-img">◀ step back</button>'
-                               f'<button type="button" data-action="play" aria-controls="{uid}-img" aria-pressed="false">▶ play</button>'
-                               f'<button type="button" data-action="next" aria-controls="{uid}-img">step ▶</button>')
+                    buttons = (
+                        f'<button type="button" data-action="prev" aria-controls="{uid}-img">◀ step back</button>'
+                        f'<button type="button" data-action="play" aria-controls="{uid}-img" aria-pressed="false">▶ play</button>'
+                        f'<button type="button" data-action="next" aria-controls="{uid}-img">step ▶</button>'
+                    )
                     rows.append(f'<div class="msslam-twin-control msslam-twin-player"><label for="{cid}">{label}</label>{rng}{buttons}</div>')
                 else:
                     rows.append(f'<div class="msslam-twin-control"><label for="{cid}">{label}</label>{rng}</div>')
@@ -418,7 +431,9 @@ class Twin:
                 rows.append(f'<div class="msslam-twin-control"><label for="{cid}">{label}</label><select id="{cid}" data-control="{i}">{opts}</select></div>')
             else:
                 checked = " checked" if c.default == 1 else ""
-                rows.append(f'<div class="msslam-twin-control msslam-twin-toggle"><input type="checkbox" id="{cid}" data-control="{i}"{checked}><label for="{cid}">{label}</label></div>')
+                rows.append(
+                    f'<div class="msslam-twin-control msslam-twin-toggle"><input type="checkbox" id="{cid}" data-control="{i}"{checked}><label for="{cid}">{label}</label></div>'
+                )
         data = {
             "sizes": [len(c.values) for c in self.controls],
             "texts": [list(c.texts) for c in self.controls],
@@ -434,7 +449,7 @@ class Twin:
             f'<noscript><p class="msslam-twin-noscript">The controls of this figure need JavaScript; it shows the default settings.</p></noscript>'
             f'<figcaption class="msslam-twin-caption">{html.escape(self.caption())}</figcaption>'
             f'<script type="application/json" class="msslam-twin-data">{blob}</script>'
-            f'</figure>'
+            f"</figure>"
         )
 
     def _repr_html_(self) -> str:

@@ -136,14 +136,25 @@ class WorldFigure:
         ax.add_collection(self.beams, autolim=False)
         (self.dots,) = ax.plot([], [], ".", color="tab:red", ms=3, label="IR end points")
         self.dots.set_gid(GID_IR_POINTS)
-        self.ring = plt.Circle((0.0, 0.0), 3.0, fill=False, facecolor="#8b5a2b", edgecolor="#8b5a2b", lw=2, alpha=0.8, zorder=4,
-                               label="joist (filled: on one)")
+        self.ring = plt.Circle((0.0, 0.0), 3.0, fill=False, facecolor="#8b5a2b", edgecolor="#8b5a2b", lw=2, alpha=0.8, zorder=4, label="joist (filled: on one)")
         self.ring.set_gid(GID_JOIST)
         ax.add_patch(self.ring)
         (self.ray,) = ax.plot([], [], "--", color="goldenrod", lw=1.5, label="light bearing")
         self.ray.set_gid(GID_LIGHT)
-        self.compass = ax.arrow(0.0, 0.0, 1.0, 0.0, width=0.6, head_width=2.5, facecolor="tab:green", edgecolor="black", lw=0.5,
-                                length_includes_head=True, zorder=5, label="compass")
+        self.compass = ax.arrow(
+            0.0,
+            0.0,
+            1.0,
+            0.0,
+            width=0.6,
+            head_width=2.5,
+            facecolor="tab:green",
+            edgecolor="black",
+            lw=0.5,
+            length_includes_head=True,
+            zorder=5,
+            label="compass",
+        )
         self.compass.set_gid(GID_COMPASS)
         (self.robot,) = ax.plot([], [], "o", color="tab:blue", zorder=6)
         self.heading = ax.arrow(0.0, 0.0, 1.0, 0.0, head_width=1.5, color="tab:blue", length_includes_head=True, zorder=6, label="true heading")
@@ -151,8 +162,16 @@ class WorldFigure:
         self.canvas.moving(self.beams, self.dots, self.ring, self.ray, self.compass, self.robot, self.heading, ax.title)
         self.readings = None
 
-    def update(self, pose=None, sensors=PANEL_SENSORS, ir_sigma: float = 1.0, light_sigma: float = 0.1, compass_sigma: float = 0.05,
-               joist_sigma: float = 0.0, seed: int = 0) -> dict:
+    def update(
+        self,
+        pose=None,
+        sensors=PANEL_SENSORS,
+        ir_sigma: float = 1.0,
+        light_sigma: float = 0.1,
+        compass_sigma: float = 0.05,
+        joist_sigma: float = 0.0,
+        seed: int = 0,
+    ) -> dict:
         """Simulate one reading of each sensor in ``sensors`` at ``pose`` and draw them.
 
         Returns the readings of :func:`simulate_readings` plus ``ir_points``.
@@ -282,8 +301,16 @@ def plot_world_scan(
 _TWIN_FIGURES: dict = {}
 
 
-def draw_world_frame(map="default", place="centre", sensors=PANEL_SENSORS, ir_sigma: float = 1.0, light_sigma: float = 0.1,
-                     compass_sigma: float = 0.05, joist_sigma: float = 0.0, seed: int = 0):
+def draw_world_frame(
+    map="default",
+    place="centre",
+    sensors=PANEL_SENSORS,
+    ir_sigma: float = 1.0,
+    light_sigma: float = 0.1,
+    compass_sigma: float = 0.05,
+    joist_sigma: float = 0.0,
+    seed: int = 0,
+):
     """One frame of :func:`world_twin`: the robot at one of :data:`PLACES`.
 
     One :class:`WorldFigure` per process and map is redrawn for every frame
@@ -313,8 +340,10 @@ def describe_world(values: dict, result) -> str:
     parts = [f"The room with its walls, joists (shaded stripes) and the beacon; the robot at ({x:g}, {y:g}) in, facing {deg:g}°."]
     if "ir" in readings:
         n, total = len(readings["ir_points"]), readings["ir"].ranges.size
-        parts.append(f"IR σ {values['ir_sigma']:g} in: {n} of {total} beams hit a wall within range, their end points "
-                     + ("exactly on the walls." if values["ir_sigma"] == 0 else f"scattered by about {values['ir_sigma']:g} in about the walls."))
+        parts.append(
+            f"IR σ {values['ir_sigma']:g} in: {n} of {total} beams hit a wall within range, their end points "
+            + ("exactly on the walls." if values["ir_sigma"] == 0 else f"scattered by about {values['ir_sigma']:g} in about the walls.")
+        )
     if "joist" in readings:
         parts.append("The joist ring is " + ("filled: the robot is over a joist." if readings["joist"] > 0.5 else "hollow: no joist below."))
     if "light" in readings:
@@ -343,9 +372,11 @@ def world_twin(map="default"):
 
     return in_process_twin(
         draw_world_frame,
-        [select("place", tuple(PLACES), "place", default="centre"),
-         slider("ir_sigma", (0.0, 1.0, 2.5, 5.0), "IR σ", default=1.0, unit="in"),
-         slider("light_sigma", (0.1, 0.5), "light σ", default=0.1, unit="rad")],
+        [
+            select("place", tuple(PLACES), "place", default="centre"),
+            slider("ir_sigma", (0.0, 1.0, 2.5, 5.0), "IR σ", default=1.0, unit="in"),
+            slider("light_sigma", (0.1, 0.5), "light σ", default=0.1, unit="rad"),
+        ],
         fixed={"map": map, "compass_sigma": 0.05, "joist_sigma": 0.0, "seed": 0},
         title="One scan of every sensor",
     )
@@ -367,7 +398,9 @@ def world_panel(map="default", pose=None, sensors=PANEL_SENSORS, ir_sigma=1.0, l
         ``panel.redraws`` counts drawings, ``panel.readings`` holds the last
         readings drawn.
     """
-    return WorldPanel(map=map, pose=pose, sensors=sensors, ir_sigma=ir_sigma, light_sigma=light_sigma, compass_sigma=compass_sigma, joist_sigma=joist_sigma, seed=seed)
+    return WorldPanel(
+        map=map, pose=pose, sensors=sensors, ir_sigma=ir_sigma, light_sigma=light_sigma, compass_sigma=compass_sigma, joist_sigma=joist_sigma, seed=seed
+    )
 
 
 class WorldPanel(widgets.VBox):

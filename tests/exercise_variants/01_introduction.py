@@ -18,12 +18,12 @@ straight runs; the crossing read off the simulated standard deviations).
 REASONING = ["q4"]
 
 ALTERNATIVES = {
-    "q3": '''def position_mse(estimates, truth):
+    "q3": """def position_mse(estimates, truth):
     e, t = np.asarray(estimates, dtype=float), np.asarray(truth, dtype=float)
     distances = np.hypot(e[:, 0] - t[:, 0], e[:, 1] - t[:, 1])
     return float(np.dot(distances, distances) / distances.size)
-''',
-    "q4": '''rng = np.random.default_rng(0)
+""",
+    "q4": """rng = np.random.default_rng(0)
 L, sigma_theta, sigma_d, trials, n_max = 5.0, 0.01, 1.0, 40000, 60
 eps = rng.normal(0.0, sigma_theta, (trials, n_max))
 delta = rng.normal(0.0, sigma_d, (trials, n_max))
@@ -33,18 +33,18 @@ y = np.cumsum((L + delta) * np.sin(heading), axis=1)
 along, across = x.std(axis=0), y.std(axis=0)
 sd_along, sd_across = along[29], across[29]
 crossing = int(np.argmax(across >= along)) + 1
-''',
+""",
 }
 
 WRONG = {
     "question": "q2",
     "idea": "np.arctan2(sin, cos) wraps a heading to [-pi, pi)",
-    "answer": '''def dead_reckon(start, turns, drives):
+    "answer": """def dead_reckon(start, turns, drives):
     start = np.asarray(start, dtype=float)
     heading = start[2] + np.cumsum(np.asarray(turns, dtype=float))
     drives = np.asarray(drives, dtype=float)
     x = start[0] + np.cumsum(drives * np.cos(heading))
     y = start[1] + np.cumsum(drives * np.sin(heading))
     return np.column_stack([x, y, np.arctan2(np.sin(heading), np.cos(heading))])
-''',
+""",
 }

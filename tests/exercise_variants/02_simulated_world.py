@@ -19,15 +19,15 @@ scanning it on a fine grid.
 REASONING = ["q4"]
 
 ALTERNATIVES = {
-    "q2": '''def beam_end_points(pose, angles, ranges):
+    "q2": """def beam_end_points(pose, angles, ranges):
     x, y, theta = (float(v) for v in pose)
     r = np.asarray(ranges, dtype=float)
     a = np.asarray(angles, dtype=float)
     ok = r < np.inf
     z = complex(x, y) + r[ok] * np.exp(1j * (theta + a[ok]))
     return np.stack([z.real, z.imag], axis=-1).reshape(-1, 2)
-''',
-    "q4": '''beams = NoiseConfig().beam_angles()
+""",
+    "q4": """beams = NoiseConfig().beam_angles()
 u = np.stack([np.cos(beams), np.sin(beams)], axis=1)     # unit vector of every beam
 
 
@@ -40,14 +40,14 @@ def within(r, rho=2.0):
 n40, n80 = within(40.0), within(80.0)
 rs = np.arange(1.0, 200.0, 0.01)
 r4 = float(max(r for r in rs if within(r) >= 4))
-''',
+""",
 }
 
 WRONG = {
     "question": "q1",
     "idea": "a point exactly `width` across is still over the joist (<= instead of <)",
-    "answer": '''def is_joist(x, y, spacing, width, offset=0.0, angle=0.0):
+    "answer": """def is_joist(x, y, spacing, width, offset=0.0, angle=0.0):
     across = np.asarray(x, dtype=float) * np.sin(angle) + np.asarray(y, dtype=float) * np.cos(angle) + offset
     return np.mod(across, spacing + width) <= width
-''',
+""",
 }

@@ -20,7 +20,7 @@ hypothesis measured by running the filter instead of reasoned (q5).
 REASONING = ["q4", "q5"]
 
 ALTERNATIVES = {
-    "q1": '''def predict(belief, shift, sigma):
+    "q1": """def predict(belief, shift, sigma):
     b = np.asarray(belief, dtype=float)
     h = int(np.ceil(abs(shift) + 4 * sigma)) + 1
     offsets = np.arange(-h, h + 1)
@@ -31,8 +31,8 @@ ALTERNATIVES = {
     inside = np.abs(d) <= h
     T[inside] = weights[d[inside] + h]
     return T @ b
-''',
-    "q4": '''T = np.zeros((5, 5))                   # T[i, j] = p(now i | was j)
+""",
+    "q4": """T = np.zeros((5, 5))                   # T[i, j] = p(now i | was j)
 for j in range(5):
     T[(j + 1) % 5, j] += 0.8
     T[j, j] += 0.2
@@ -43,8 +43,8 @@ unnormalised = z_given_x * bar
 pred_3 = float(bar[3])
 eta = float(1 / unnormalised.sum())
 post_3 = float(unnormalised[3] * eta)
-''',
-    "q5": '''line_reg = bayes1d.joist_line(builtin_map("default").joists)
+""",
+    "q5": """line_reg = bayes1d.joist_line(builtin_map("default").joists)
 shares = []
 for seed in range(5):
     r = bayes1d.simulate_line(line_reg, 25, np.random.default_rng(100 + seed), start=5.5, motion_sigma=0.5, sensor_sigma=0.1)
@@ -54,17 +54,17 @@ for seed in range(5):
     shares.append(b[np.abs(line_reg.positions - r.truth[-1]) <= 6].sum())
 p_true = float(np.mean(shares))
 surviving = "d"
-''',
+""",
 }
 
 WRONG = {
     "question": "q2",
     "idea": "a posterior total close to zero (np.isclose) is zero: the readings ruled out every cell",
-    "answer": '''def update(belief, likelihood):
+    "answer": """def update(belief, likelihood):
     post = np.asarray(belief, dtype=float) * np.asarray(likelihood, dtype=float)
     total = post.sum()
     if np.isclose(total, 0.0):
         raise ValueError("posterior is zero everywhere: the reading rules out every cell")
     return post / total
-''',
+""",
 }

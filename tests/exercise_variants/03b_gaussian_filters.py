@@ -19,13 +19,13 @@ information form.
 REASONING = ["q2", "q5"]
 
 ALTERNATIVES = {
-    "q1": '''def kf1d_step(mean, var, move, q, z, r):
+    "q1": """def kf1d_step(mean, var, move, q, z, r):
     m_bar, v_bar = mean + move, var + q
     v = 1.0 / (1.0 / v_bar + 1.0 / r)      # precisions add
     m = v * (m_bar / v_bar + z / r)         # the precision-weighted mean
     return m, v, v / r                      # K = v_bar / (v_bar + r) = v / r
-''',
-    "q3": '''def H_range_bearing(pose, landmark):
+""",
+    "q3": """def H_range_bearing(pose, landmark):
     d = np.asarray(landmark, dtype=float) - np.asarray(pose, dtype=float)[:2]
     r = np.linalg.norm(d)
     a = np.arctan2(d[1], d[0])           # the landmark's direction in the room
@@ -40,8 +40,8 @@ def G_odometry(pose, turn, drive):
     G = np.eye(3)
     G[:2, 2] = rot90 @ step
     return G
-''',
-    "q4": '''def ekf_update(mu, Sigma, z, landmark, R):
+""",
+    "q4": """def ekf_update(mu, Sigma, z, landmark, R):
     mu = np.asarray(mu, dtype=float)
     d = np.asarray(landmark, dtype=float) - mu[:2]
     z_hat = np.array([np.hypot(*d), np.arctan2(d[1], d[0]) - mu[2]])
@@ -51,13 +51,13 @@ def G_odometry(pose, turn, drive):
     Rinv = np.linalg.inv(R)
     Sigma_new = np.linalg.inv(np.linalg.inv(Sigma) + H.T @ Rinv @ H)   # information form
     return mu + Sigma_new @ H.T @ Rinv @ nu, Sigma_new
-''',
+""",
 }
 
 WRONG = {
     "question": "q2",
     "idea": "the two noises swapped in the steady state: the prediction adds r and the update weighs q",
-    "answer": '''K_a = 4 / 5
+    "answer": """K_a = 4 / 5
 sigma_b = np.sqrt(4 / 5)
 
 
@@ -68,5 +68,5 @@ def steady_gain(q, r):
 
 K_inf = steady_gain(1.0, 1.0)
 K_inf_2 = steady_gain(1.0, 4.0)
-''',
+""",
 }

@@ -18,7 +18,7 @@ formula for S sensors instead of the numbers.
 REASONING = ["q5"]
 
 ALTERNATIVES = {
-    "q1": '''def light_map(xs, ys, beacon, heading, bearing, sigma, width0=1.0, max_range=100.0):
+    "q1": """def light_map(xs, ys, beacon, heading, bearing, sigma, width0=1.0, max_range=100.0):
     # the offset of each cell from the beacon, rotated so the beam points along +real
     p = np.asarray(xs, dtype=float)[None, :] + 1j * np.asarray(ys, dtype=float)[:, None]
     rel = (complex(beacon[0], beacon[1]) - p) * np.exp(-1j * (heading + bearing))
@@ -26,8 +26,8 @@ ALTERNATIVES = {
     width = width0 + np.clip(s, 0.0, None) * np.tan(sigma)
     inside = (s >= 0) & (s <= max_range)
     return np.where(inside, np.exp(-0.5 * (t / width) ** 2), 0.0)
-''',
-    "q2": '''def weighted_fusion(maps, weights):
+""",
+    "q2": """def weighted_fusion(maps, weights):
     names = list(maps)
     for name in names:
         if weights.get(name, 1.0) < 0:
@@ -36,8 +36,8 @@ ALTERNATIVES = {
     c = np.array([weights.get(n, 1.0) for n in names]).reshape((-1,) + (1,) * (stack.ndim - 1))
     silent = np.all(np.isnan(stack), axis=tuple(range(1, stack.ndim)))
     return np.nansum(np.where(silent.reshape(c.shape), 0.0, c * stack), axis=0)
-''',
-    "q5": '''def sum_ratio(rho, agreeing):
+""",
+    "q5": """def sum_ratio(rho, agreeing):
     return (1 + agreeing) / (1 / rho + agreeing)
 
 
@@ -45,13 +45,13 @@ ratio_sum = sum_ratio(3, 3)
 ratio_product = 3.0
 ratio_sum_two = sum_ratio(3, 1)
 ratio_sum_limit = sum_ratio(1e12, 3)
-''',
+""",
 }
 
 WRONG = {
     "question": "q4",
     "idea": "fusing two maps means adding them (the thesis' Alg. 5 sum) rather than multiplying",
-    "answer": '''pose = np.array([30.0, 50.0, 0.4])
+    "answer": """pose = np.array([30.0, 50.0, 0.4])
 previous = pose[:2] - 5.0 * np.array([np.cos(pose[2]), np.sin(pose[2])])
 maps, readings = sensor_maps_at(world, pose, ("ir",), seed=0, grid=grid)
 ir = maps["ir"]
@@ -61,5 +61,5 @@ def find_robot(xs, ys, ring, other):
     fused = np.asarray(ring) + np.asarray(other)
     iy, ix = np.unravel_index(int(np.argmax(fused)), fused.shape)
     return np.array([xs[ix], ys[iy]])
-''',
+""",
 }

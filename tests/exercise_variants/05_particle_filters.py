@@ -21,19 +21,19 @@ heading error (the earlier q2 matched the library's random stream); q5 through
 REASONING = ["q5", "q6"]
 
 ALTERNATIVES = {
-    "q1": '''def resample(w, rng):
+    "q1": """def resample(w, rng):
     w = np.asarray(w, dtype=float)
     return rng.choice(w.size, size=w.size, p=w / w.sum())
-''',
-    "q2": '''def predict(x, y, theta, turn, drive, sigma_d, sigma_theta, rng):
+""",
+    "q2": """def predict(x, y, theta, turn, drive, sigma_d, sigma_theta, rng):
     n = np.size(x)
     e2 = rng.standard_normal(n)   # the distance error first this time
     e1 = rng.standard_normal(n)
     th = (np.asarray(theta) + turn + sigma_theta * e1 + np.pi) % (2 * np.pi) - np.pi
     d = drive + sigma_d * e2
     return x + d * np.cos(th), y + d * np.sin(th), th
-''',
-    "q5": '''from scipy.special import logsumexp
+""",
+    "q5": """from scipy.special import logsumexp
 
 
 def ess(log_w):
@@ -45,13 +45,13 @@ ess_by_hand = 2.909
 per_step = np.array([ess(np.log(np.clip(wt, 1e-300, None))) for wt in tracking["weights"]])
 worst_step = int(per_step.argmin())
 worst_ess = float(per_step[worst_step])
-''',
+""",
 }
 
 WRONG = {
     "question": "q3",
     "idea": "the weighted mean of the particles is the plain mean of their positions",
-    "answer": '''def heaviest_cluster_centre(xy, w, labels):
+    "answer": """def heaviest_cluster_centre(xy, w, labels):
     xy, w, labels = np.asarray(xy, dtype=float), np.asarray(w, dtype=float), np.asarray(labels)
     best = np.argmax(np.bincount(labels, weights=w))
     m = labels == best
@@ -60,5 +60,5 @@ WRONG = {
 
 mean_error = np.hypot(*(xy.mean(axis=0) - [25, 20]))
 kmeans_error = np.hypot(*(heaviest_cluster_centre(xy, w, labels) - [25, 20]))
-''',
+""",
 }

@@ -28,7 +28,7 @@ q2 2.4/3: it fails the hidden test with exact zeros.
 REASONING = ["q4", "q5"]
 
 ALTERNATIVES = {
-    "q1": '''def ekf_landmark_update(mean, cov, pose, z, R):
+    "q1": """def ekf_landmark_update(mean, cov, pose, z, R):
     mean = np.asarray(mean, dtype=float)
     cov = np.asarray(cov, dtype=float)
     R = np.asarray(R, dtype=float)
@@ -46,8 +46,8 @@ ALTERNATIVES = {
     d2 = float(nu @ np.linalg.solve(S, nu))
     like = float(np.exp(-0.5 * d2 - 0.5 * np.log(np.linalg.det(2 * np.pi * S))))
     return mean + K @ nu, new_cov, like
-''',
-    "q3": '''def roulette_draw(weights, n, rng):
+""",
+    "q3": """def roulette_draw(weights, n, rng):
     w = np.asarray(weights, dtype=float).ravel()
     if np.isnan(w).any() or (w < 0).any():
         raise ValueError("weights must be >= 0 and not NaN")
@@ -58,8 +58,8 @@ ALTERNATIVES = {
     picks = rng.random(int(n)) * total         # the thesis' number below the total weight
     idx = np.searchsorted(edges, picks, side="right")
     return np.minimum(idx, w.size - 1).astype(int)
-''',
-    "q4": '''def pose_jacobian(pose, landmark):
+""",
+    "q4": """def pose_jacobian(pose, landmark):
     pose = np.asarray(pose, dtype=float)
     m = np.asarray(landmark, dtype=float)
     def h(p):
@@ -73,13 +73,13 @@ ALTERNATIVES = {
         diff[1] = (diff[1] + np.pi) % (2 * np.pi) - np.pi
         J[:, j] = diff / 2e-5
     return J
-''',
+""",
 }
 
 WRONG = {
     "question": "q2",
     "idea": "a weight of 0 means no opinion, like NaN",
-    "answer": '''def fuse_sum(weights, sensor_weights=None):
+    "answer": """def fuse_sum(weights, sensor_weights=None):
     table = sensor_weights or {}
     names = list(weights)
     stack = np.vstack([np.asarray(weights[n], dtype=float) for n in names])
@@ -87,5 +87,5 @@ WRONG = {
     has = (np.nan_to_num(stack, nan=0.0) > 0) & (c > 0)     # a zero weight taken for "no opinion"
     total = np.where(has, c * np.nan_to_num(stack), 0.0).sum(axis=0)
     return np.where(has.any(axis=0), total, np.nan)
-''',
+""",
 }

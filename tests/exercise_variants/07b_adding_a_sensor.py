@@ -13,15 +13,15 @@ REASONING = ["q4"]
 
 ALTERNATIVES = {
     # q1: the normalized density from SciPy, on the poses one row at a time through the field
-    "q1": '''from scipy.stats import norm
+    "q1": """from scipy.stats import norm
 
 
 def field_weight(z, poses, field, sigma):
     xy = np.atleast_2d(np.asarray(poses, dtype=float))[:, :2]
     return norm.pdf(z, loc=field.value(xy[:, 0], xy[:, 1]), scale=sigma)
-''',
+""",
     # q2: counts, sums and sums of squares instead of Welford's running mean
-    "q2": '''class CellMaps:
+    "q2": """class CellMaps:
     def __init__(self, particles, n_cells):
         self.stats = np.zeros((3, particles, n_cells))   # count, sum, sum of squares
 
@@ -38,18 +38,18 @@ def field_weight(z, poses, field, sigma):
 
     def resample(self, index):
         self.stats = self.stats[:, index].copy()
-''',
+""",
 }
 
 WRONG = {
     "question": "q3",
     "idea": "a learned cell scores a reading by its own log density; NaN for unread cells is then enough",
-    "answer": '''def log_score(z, mean, var, count, sigma, prior):
+    "answer": """def log_score(z, mean, var, count, sigma, prior):
     count = np.asarray(count, dtype=float)
     seen = count > 0
     n = np.where(seen, count, 1.0)
     s2 = (n * np.where(seen, var, 0.0) + sigma**2) / (n + 1) * (1 + 1 / n)
     mu = np.where(seen, mean, 0.0)
     return np.where(seen, -0.5 * ((z - mu) ** 2 / s2 + np.log(2 * np.pi * s2)), np.nan)
-''',
+""",
 }

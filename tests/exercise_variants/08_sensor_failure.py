@@ -25,7 +25,7 @@ and the 200 random series compared with the library's FeatureMissDetector).
 REASONING = ["q4"]
 
 ALTERNATIVES = {
-    "q2": '''def split_mse(estimates, truth, fail_step):
+    "q2": """def split_mse(estimates, truth, fail_step):
     est = np.asarray(estimates, dtype=float)
     tru = np.asarray(truth, dtype=float)
     sq = np.linalg.norm(est[:, :2] - tru[:, :2], axis=1) ** 2
@@ -33,8 +33,8 @@ ALTERNATIVES = {
         raise ValueError(f"fail_step {fail_step!r} must split the {len(sq)} steps into two non-empty parts")
     before, after = np.split(sq, [int(fail_step)])
     return float(np.mean(before)), float(np.mean(after))
-''',
-    "q3": '''def steps_to_converge(errors, kidnap_step, tolerance=5.0, hold=3):
+""",
+    "q3": """def steps_to_converge(errors, kidnap_step, tolerance=5.0, hold=3):
     good = (np.asarray(errors, dtype=float) < tolerance).astype(int)
     if good.size < hold:
         return float("nan")
@@ -42,13 +42,13 @@ ALTERNATIVES = {
     starts = np.flatnonzero(runs == hold)
     starts = starts[starts >= int(kidnap_step)]
     return float(starts[0] - kidnap_step) if starts.size else float("nan")
-''',
+""",
 }
 
 WRONG = {
     "question": "q1",
     "idea": "the quiet steps after a detection are counted in steps with a ratio, so NaN steps do not use them up",
-    "answer": '''def detect_kidnap(ratios, threshold, patience, quiet=0):
+    "answer": """def detect_kidnap(ratios, threshold, patience, quiet=0):
     detections, run, quiet_left = [], 0, 0
     for step, ratio in enumerate(np.asarray(ratios, dtype=float)):
         if np.isnan(ratio):
@@ -62,5 +62,5 @@ WRONG = {
             run = 0
             quiet_left = quiet
     return detections
-''',
+""",
 }

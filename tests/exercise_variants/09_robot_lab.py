@@ -4,7 +4,7 @@ REASONING = ["q6"]
 
 ALTERNATIVES = {
     # the geometric circle fit: minimise the radial errors by Gauss-Newton, from the centroid
-    "q5": '''def hard_iron_offset(mx, my):
+    "q5": """def hard_iron_offset(mx, my):
     mx, my = np.asarray(mx, dtype=float), np.asarray(my, dtype=float)
     c = np.array([mx.mean(), my.mean()])
     for _ in range(100):
@@ -19,11 +19,11 @@ ALTERNATIVES = {
         if np.hypot(*step) < 1e-10:
             break
     return float(c[0]), float(c[1])
-''',
+""",
     # the centroid's error by simulating the turn instead of the formula
-    "q6": '''psi = np.linspace(0.0, 4 * np.pi / 3, 100001)
+    "q6": """psi = np.linspace(0.0, 4 * np.pi / 3, 100001)
 centroid_error = float(np.hypot(np.mean(50 * np.cos(psi)), np.mean(50 * np.sin(psi))))
-''',
+""",
 }
 
 WRONG = {
@@ -34,7 +34,7 @@ WRONG = {
     # hidden swaps.
     "question": "q4",
     "idea": "a checksum is the sum of the bytes modulo 256: it changes when any byte changes, so it catches the damage",
-    "answer": '''def frame_check(body):
+    "answer": """def frame_check(body):
     return sum(bytes(body)) % 256
-''',
+""",
 }
