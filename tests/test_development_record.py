@@ -7,7 +7,14 @@ import math
 
 import pytest
 
-from msslam_teach.slam.training import DEVELOPMENT_DESIGNS, DEVELOPMENT_RECORD, DEVELOPMENT_SEEDS, _comparison_tables, development_table, development_task
+from msslam_teach.experiments.slam_training import (
+    DEVELOPMENT_DESIGNS,
+    DEVELOPMENT_RECORD,
+    DEVELOPMENT_SEEDS,
+    _comparison_tables,
+    development_table,
+    development_task,
+)
 
 
 @pytest.fixture(scope="module")
@@ -61,13 +68,13 @@ def test_a_record_for_other_designs_is_refused(tmp_path, record):
 
 @pytest.fixture(scope="module")
 def fig613_record():
-    from msslam_teach.slam.training import FIG613_RECORD
+    from msslam_teach.experiments.slam_training import FIG613_RECORD
 
     return json.loads(FIG613_RECORD.read_text())
 
 
 def test_fig613_record_covers_every_reported_seed_row_and_commit(fig613_record):
-    from msslam_teach.slam.training import FIG613_SEEDS, fig613_task
+    from msslam_teach.experiments.slam_training import FIG613_SEEDS, fig613_task
 
     task = fig613_task()
     assert fig613_record["seeds"] == list(FIG613_SEEDS) == list(range(10))
@@ -85,7 +92,7 @@ def test_fig613_record_covers_every_reported_seed_row_and_commit(fig613_record):
 def test_fig613_seed_rerun_by_the_chapters_own_command_gives_its_recorded_row(fig613_record):
     # the chapter's rerun example, TrainingTask(drive="new"), is a different code path from the recorder's
     # RerunComparison: the same seed must give the recorded numbers exactly
-    from msslam_teach.slam.training import TrainingTask
+    from msslam_teach.experiments.slam_training import TrainingTask
 
     seed = 2
     fresh = TrainingTask(drive="new")(seed)
@@ -100,7 +107,7 @@ def test_fig613_table_follows_from_the_record(fig613_record):
     import numpy as np
     from scipy import stats
 
-    from msslam_teach.slam.training import fig613_table
+    from msslam_teach.experiments.slam_training import fig613_table
 
     table = fig613_table()
     rows = fig613_record["rows"]
@@ -128,9 +135,82 @@ def test_fig613_table_follows_from_the_record(fig613_record):
 
 
 def test_a_fig613_record_for_other_drives_is_refused(tmp_path, fig613_record):
-    from msslam_teach.slam.training import fig613_table
+    from msslam_teach.experiments.slam_training import fig613_table
 
     path = tmp_path / "old.json"
     path.write_text(json.dumps(dict(fig613_record, drives=["new"])))
     with pytest.raises(ValueError, match="rerun record_fig613_runs"):
         fig613_table(path)
+
+
+# --- the box "what holds the learned map back": true training positions on seeds 100-109, recorded -------
+
+
+@pytest.fixture(scope="module")
+def map_limits_record():
+    from msslam_teach.experiments.map_limits import MAP_LIMITS_RECORD
+
+    return json.loads(MAP_LIMITS_RECORD.read_text())
+
+
+def test_map_limits_record_covers_the_boxs_seeds_and_commit(map_limits_record):
+    from msslam_teach.experiments.map_limits import MAP_LIMITS_SEEDS
+
+    assert map_limits_record["seeds"] == list(MAP_LIMITS_SEEDS) == list(range(100, 110))
+    assert [r["seed"] for r in map_limits_record["rows"]] == list(range(100, 110))
+    assert map_limits_record["design"] == "mixture:0.05" and map_limits_record["positions"] == "true"
+    assert len(map_limits_record["commit"]) == 40 and int(map_limits_record["commit"], 16) >= 0
+    for row in map_limits_record["rows"]:
+        assert row["sample_error_across"] == 0.0  # the true positions
+        assert 0 < row["map_balanced_accuracy"] < 1 and row["ir_error_across"] > 0
+        assert math.isfinite(row["new/mixture:0.05"]) and row["new/mixture:0.05"] > 0
+
+
+def test_a_map_limits_seed_rerun_gives_its_recorded_row_exactly(map_limits_record):
+    from msslam_teach.experiments.map_limits import MapLimitsTask
+
+    seed = 104
+    fresh = MapLimitsTask()(seed)
+    recorded = next(r for r in map_limits_record["rows"] if r["seed"] == seed)
+    assert set(fresh) == set(recorded) - {"seed"}
+    for key, value in fresh.items():
+        assert value == recorded[key], key
+
+
+def test_map_limits_figures_follow_from_the_records(map_limits_record, record):
+    import numpy as np
+    from scipy import stats
+
+    from msslam_teach.experiments.map_limits import map_limits_figures
+
+    fig = map_limits_figures()
+    rows = map_limits_record["rows"]
+    drawn = [next(d for d in record["rows"] if d["seed"] == r["seed"]) for r in rows]
+    assert fig["seeds"] == list(range(100, 110)) and fig["dev_seeds"] == list(range(100, 120))
+    assert fig["accuracy_true"] == pytest.approx(np.mean([r["map_balanced_accuracy"] for r in rows]))
+    assert fig["accuracy_drawn"] == pytest.approx(np.mean([d["map_balanced_accuracy"] for d in drawn]))
+    gain_true = [r["new/ir_only"] - r["new/mixture:0.05"] for r in rows]
+    gain_drawn = [d["new/ir_only"] - d["new/mixture:0.05"] for d in drawn]
+    assert fig["gain_true"] == pytest.approx(sum(gain_true) / 10) and fig["gain_drawn"] == pytest.approx(sum(gain_drawn) / 10)
+    assert fig["better_true"] == sum(g > 0 for g in gain_true) and fig["better_drawn"] == sum(g > 0 for g in gain_drawn)
+    assert fig["ir_error_across"] == pytest.approx(np.mean([r["ir_error_across"] for r in rows]))
+    assert fig["angle_error"] == pytest.approx(np.mean([d["angle_error"] for d in drawn]))
+    assert fig["sample_error_across"] == pytest.approx(np.mean([d["sample_error_across"] for d in drawn]))
+    diff = np.array(gain_true) - np.array(gain_drawn)
+    half = stats.t.ppf(0.975, 9) * diff.std(ddof=1) / math.sqrt(10)
+    assert fig["true_minus_drawn"]["mean"] == pytest.approx(diff.mean())
+    assert (fig["true_minus_drawn"]["ci_low"], fig["true_minus_drawn"]["ci_high"]) == pytest.approx((diff.mean() - half, diff.mean() + half))
+
+
+def test_map_limits_records_that_disagree_are_refused(tmp_path, map_limits_record):
+    from msslam_teach.experiments.map_limits import map_limits_figures
+
+    rows = [dict(r) for r in map_limits_record["rows"]]
+    rows[0]["new/ir_only"] += 1.0  # not the IR-only drive the development record holds
+    path = tmp_path / "limits.json"
+    path.write_text(json.dumps(dict(map_limits_record, rows=rows)))
+    with pytest.raises(ValueError, match="new/ir_only"):
+        map_limits_figures(path)
+    path.write_text(json.dumps(dict(map_limits_record, design="mixture:0.25")))
+    with pytest.raises(ValueError, match="rerun record_map_limits_runs"):
+        map_limits_figures(path)

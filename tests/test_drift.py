@@ -49,7 +49,7 @@ def test_plot_draws_one_line_per_run():
 def test_runs_are_the_simulated_dead_reckoning_runs():
     # drift_runs skips the scans; the runs must still be simulate_run's, bit for bit
     from msslam_teach.experiments.simulate import simulate_run
-    from msslam_teach.sim.config import NoiseConfig
+    from msslam_teach.simconfig import NoiseConfig
 
     truth, est, err = drift_runs(encoder_sigma=1.5, gyro_sigma=0.01, runs=2, seed=4)
     for k in range(2):

@@ -18,7 +18,8 @@ from msslam_teach.experiments import (
     trajectory_metrics,
 )
 from msslam_teach.io.types import Control, Scan
-from msslam_teach.sim import SimConfig, Simulator
+from msslam_teach.sim import Simulator
+from msslam_teach.simconfig import SimConfig
 from msslam_teach.world import builtin_map
 
 
@@ -48,7 +49,7 @@ def test_dead_reckoning_error_grows_like_a_random_walk():
     mse = np.array([r["mse"] for r in rows])
     assert 5 < mse.mean() < 200
     # exact sensors: no error at all
-    from msslam_teach.sim import NoiseConfig
+    from msslam_teach.simconfig import NoiseConfig
 
     exact = simulate_run(noise=NoiseConfig(encoder_sigma=0, gyro_sigma=0)).metrics
     assert exact["max_error"] < 1e-9

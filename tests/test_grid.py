@@ -17,8 +17,8 @@ from msslam_teach.localization.grid import (
 )
 from msslam_teach.metrics import position_errors
 from msslam_teach.sensing import GridSpec, IRConfig, IRCornerModel, JoistModel, LightModel
-from msslam_teach.sim.config import NoiseConfig
 from msslam_teach.sim.sensors import ir_scan
+from msslam_teach.simconfig import NoiseConfig
 from msslam_teach.world.builtin import builtin_map
 from msslam_teach.world.geometry import wrap_angle
 

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from scipy.stats import chi2
 
+from msslam_teach.experiments import kalman_runs
 from msslam_teach.io.types import Control, Reading, Scan
 from msslam_teach.localization import kalman
 from msslam_teach.localization.motion import MotionNoise
@@ -14,7 +15,7 @@ from msslam_teach.world.geometry import wrap_angle
 
 @pytest.fixture(scope="module")
 def room_runs():
-    return kalman.simulate_landmark_runs(runs=60, seed=100)
+    return kalman_runs.simulate_landmark_runs(runs=60, seed=100)
 
 
 # -- the 1-D filter is arithmetic of Gaussians ------------------------------------
@@ -311,11 +312,11 @@ def test_corner_landmarks_spread_over_the_room():
 
 
 def test_simulated_runs_use_the_simulator_odometry():
-    from msslam_teach.sim.config import NoiseConfig, SimConfig
     from msslam_teach.sim.robot import Simulator
+    from msslam_teach.simconfig import NoiseConfig, SimConfig
     from msslam_teach.world.builtin import builtin_map
 
-    runs = kalman.simulate_landmark_runs(runs=2, seed=5)
+    runs = kalman_runs.simulate_landmark_runs(runs=2, seed=5)
     world = builtin_map("default")
     sim = Simulator(world, SimConfig(sensors=("gyro", "encoder"), noise=NoiseConfig()), seed=6)
     turns = []
@@ -332,7 +333,7 @@ def test_simulated_runs_use_the_simulator_odometry():
 
 
 def test_step_with_a_scan_equals_the_batch_update():
-    runs = kalman.simulate_landmark_runs(runs=1, seed=3)
+    runs = kalman_runs.simulate_landmark_runs(runs=1, seed=3)
     batch = kalman.run_ekf_localization(runs)
     loc = kalman.EKFLocalization(runs.landmarks, runs.start_estimate[0], kalman.EKFLocalizationConfig())
     for t in range(runs.steps):
@@ -397,7 +398,7 @@ def test_bad_input_is_a_value_error():
     with pytest.raises(ValueError, match="range_sigma"):
         kalman.EKFLocalizationConfig(range_sigma=0.0)
     with pytest.raises(ValueError, match="runs"):
-        kalman.simulate_landmark_runs(runs=0)
+        kalman_runs.simulate_landmark_runs(runs=0)
     with pytest.raises(ValueError, match="start"):
         kalman.EKFLocalization(np.zeros((1, 2)), [1.0, 2.0])
     with pytest.raises(ValueError, match="finite turn"):

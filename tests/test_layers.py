@@ -25,10 +25,11 @@ LAYERS = (
     ("metrics",),
     ("io",),
     ("sensing",),
-    ("sim",),
+    ("simconfig",),
     ("localization",),
     ("learning",),
     ("slam",),
+    ("sim",),
     ("experiments",),
     ("lab",),
     ("viz",),
@@ -99,6 +100,21 @@ def units(root: Path = PACKAGE) -> set:
 def test_no_upward_edge():
     bad = upward_edges(import_graph())
     assert not bad, "imports against the layer order (CONTRIBUTING.md, tests/test_layers.py LAYERS):\n" + "\n".join(bad)
+
+
+FILTERS = ("localization", "learning", "slam")
+"""The filters: they read readings from any source (the simulator, the robot, a log) and import none of them."""
+
+
+def test_the_filters_do_not_import_the_simulator():
+    """The simulator is one source of readings among others: it sits above every filter, and no filter imports it.
+
+    Its settings (``simconfig``) and the route geometry (``world.route``) are below the filters.
+    """
+    assert all(RANK["simconfig"] < RANK[f] < RANK["sim"] < RANK["experiments"] for f in FILTERS)
+    edges = import_graph()
+    found = {f: edges[(f, "sim")] for f in FILTERS if (f, "sim") in edges}
+    assert not found, f"a filter imports the simulator: {found}"
 
 
 def test_every_unit_has_a_layer():

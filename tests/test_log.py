@@ -21,7 +21,8 @@ def test_record_then_replay_gives_the_same_result(tmp_path):
 
 
 def test_replayed_scans_are_bit_identical(tmp_path):
-    from msslam_teach.sim import SimConfig, Simulator
+    from msslam_teach.sim import Simulator
+    from msslam_teach.simconfig import SimConfig
     from msslam_teach.world import builtin_map
 
     world = builtin_map("default")

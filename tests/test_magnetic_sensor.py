@@ -107,7 +107,7 @@ def test_bad_readings_and_poses_are_refused():
 
 def test_learned_map_converges_on_the_field_along_a_route():
     """Readings along the route, five laps with 1 µT noise: each cell's mean is the field it was read over."""
-    from msslam_teach.sim.route import plan_route
+    from msslam_teach.world.route import plan_route
 
     field = field_for(WORLD)
     poses = np.asarray(plan_route(WORLD.route, WORLD.start, 2.5).poses)

@@ -10,7 +10,7 @@ import pytest
 
 from msslam_teach.io import protocol as P
 from msslam_teach.io.types import RangeScan, Reading, Scan
-from msslam_teach.sim.config import NoiseConfig
+from msslam_teach.simconfig import NoiseConfig
 
 ROOT = Path(__file__).resolve().parents[1]
 VECTORS = ROOT / "firmware" / "protocol" / "vectors.json"

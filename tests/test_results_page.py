@@ -367,8 +367,8 @@ def test_recovery_and_learned_map_tables():
 
 def test_rerun_designs_on_one_seed_are_paired_and_match_the_library_run():
     from msslam_teach.experiments.slam_runs import compare_rerun_designs
+    from msslam_teach.experiments.slam_training import RerunDesign, train_joist_map_from_slam
     from msslam_teach.learning import TrainConfig
-    from msslam_teach.slam.training import RerunDesign, train_joist_map_from_slam
 
     designs = (RerunDesign("mixture", 0.25), RerunDesign("gaussian", 0.05, 0.5))
     out = compare_rerun_designs(seeds=[101], designs=designs, drives=("new", "same"), executor="serial", max_epochs=3, samples=300, particles=30)
@@ -402,7 +402,7 @@ def test_rerun_designs_on_one_seed_are_paired_and_match_the_library_run():
 
 
 def test_rerun_design_options_are_checked():
-    from msslam_teach.slam.training import DEVELOPMENT_DESIGNS, DEVELOPMENT_SEEDS, FLOOR_CANDIDATES, RerunComparison, RerunDesign
+    from msslam_teach.experiments.slam_training import DEVELOPMENT_DESIGNS, DEVELOPMENT_SEEDS, FLOOR_CANDIDATES, RerunComparison, RerunDesign
 
     assert DEVELOPMENT_SEEDS == tuple(range(100, 120)) and 0.25 in FLOOR_CANDIDATES
     assert [d.key for d in DEVELOPMENT_DESIGNS] == ["gaussian:0.05:0.5"] + [f"mixture:{f:g}" for f in FLOOR_CANDIDATES]

@@ -19,8 +19,8 @@ from msslam_teach.sensing import (
     models_for,
     to_world,
 )
-from msslam_teach.sim.config import NoiseConfig
 from msslam_teach.sim.sensors import ir_scan, light_bearing
+from msslam_teach.simconfig import NoiseConfig
 from msslam_teach.world.builtin import builtin_map
 
 WORLD = builtin_map("default")

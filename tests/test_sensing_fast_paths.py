@@ -12,8 +12,8 @@ import pytest
 from msslam_teach.io.types import Reading
 from msslam_teach.sensing import IRCornerModel
 from msslam_teach.sensing.ir import _POSE_MAJOR
-from msslam_teach.sim.config import NoiseConfig
 from msslam_teach.sim.sensors import ir_scan
+from msslam_teach.simconfig import NoiseConfig
 from msslam_teach.world.builtin import builtin_map
 
 WORLD = builtin_map("default")

@@ -39,8 +39,8 @@ def _load_plugin():
 def _run(method, sensors, seed=3, **options):
     """``STEPS`` steps of ``method`` on the simulated route; (filter, estimates, truths)."""
     from msslam_teach.experiments.methods import get_method
-    from msslam_teach.sim.config import SimConfig
     from msslam_teach.sim.robot import Simulator
+    from msslam_teach.simconfig import SimConfig
 
     sim = Simulator(WORLD, SimConfig(sensors=tuple(sensors) + ("gyro", "encoder")), seed=seed)
     algo = get_method(method)(WORLD, WORLD.start.copy(), sensors=tuple(sensors), rng=np.random.default_rng(seed), **options)
@@ -91,8 +91,8 @@ def test_an_outside_sensor_plugs_into_every_filter(method, runs, plugin):
 
 
 def test_the_simulator_draws_the_outside_sensor_from_its_own_stream(plugin):
-    from msslam_teach.sim.config import SimConfig
     from msslam_teach.sim.robot import Simulator
+    from msslam_teach.simconfig import SimConfig
 
     builtin = ("ir", "joist", "light", "compass", "gyro", "encoder")
     a = Simulator(WORLD, SimConfig(sensors=builtin), seed=5)
@@ -235,8 +235,8 @@ def _no_beacon():
 
 
 def test_a_registered_sensor_without_a_simulator_is_refused_by_the_simulator():
-    from msslam_teach.sim.config import SimConfig
     from msslam_teach.sim.robot import Simulator
+    from msslam_teach.simconfig import SimConfig
 
     register_sensor("t_nosim", model=lambda world, noise=None: None)
     try:

@@ -13,8 +13,8 @@ from msslam_teach.io.log import LogReplay, read_log
 from msslam_teach.io.serial_robot import NoReplyError, PortBusyError, PortNotFoundError, SerialRobot, read_link_stats
 from msslam_teach.io.virtual_robot import LinkFaults, VirtualRobot, VirtualRobotServer
 from msslam_teach.sim.robot import Simulator
-from msslam_teach.sim.route import plan_route
 from msslam_teach.world.builtin import load_map
+from msslam_teach.world.route import plan_route
 
 # every test here must stop the threads it starts (fixture in conftest.py)
 pytestmark = pytest.mark.usefixtures("no_leftover_threads")

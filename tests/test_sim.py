@@ -2,8 +2,10 @@ import numpy as np
 import pytest
 
 from msslam_teach.io.types import RangeScan
-from msslam_teach.sim import NoiseConfig, SimConfig, Simulator, compass_heading, ir_scan, joist_reading, light_bearing, plan_route
+from msslam_teach.sim import Simulator, compass_heading, ir_scan, joist_reading, light_bearing
+from msslam_teach.simconfig import NoiseConfig, SimConfig
 from msslam_teach.world import builtin_map, ray_cast
+from msslam_teach.world.route import plan_route
 
 WORLD = builtin_map("default")
 

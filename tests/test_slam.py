@@ -9,7 +9,8 @@ from msslam_teach.experiments.simulate import simulate_run
 from msslam_teach.io.types import Control, RangeScan, Reading, Scan
 from msslam_teach.localization.particles import ResamplingPolicy
 from msslam_teach.metrics import position_errors
-from msslam_teach.sim import SimConfig, Simulator
+from msslam_teach.sim import Simulator
+from msslam_teach.simconfig import SimConfig
 from msslam_teach.slam import FastSLAM, FastSLAMConfig, make_fastslam
 from msslam_teach.world import builtin_map, map_from_dict
 

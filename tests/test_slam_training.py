@@ -3,8 +3,9 @@
 import numpy as np
 import pytest
 
+from msslam_teach.experiments.slam_training import train_joist_map_from_slam
 from msslam_teach.learning import TrainConfig
-from msslam_teach.slam.training import ParticleLog, draw_training_samples, train_joist_map_from_slam
+from msslam_teach.slam.training import ParticleLog, draw_training_samples
 
 
 def test_roulette_draw_is_proportional_to_weight():
@@ -112,9 +113,9 @@ def test_a_log_that_missed_a_resampling_refuses_to_guess_the_paths():
 
 
 def test_paths_of_a_real_run_are_the_filter_s_lineage():
-    from msslam_teach.sim.config import NoiseConfig
+    from msslam_teach.experiments.slam_training import _slam_run
+    from msslam_teach.simconfig import NoiseConfig
     from msslam_teach.slam.fastslam import FastSLAMConfig
-    from msslam_teach.slam.training import _slam_run
     from msslam_teach.world.builtin import load_map
 
     world = load_map("default")
@@ -240,14 +241,14 @@ def test_true_positions_remove_only_the_slam_error_of_the_training_set():
     assert not true.angle_estimated and true.metrics["angle_error"] == pytest.approx(0.05)
     assert drawn.angle_estimated and drawn.metrics["angle_error"] == pytest.approx(abs(drawn.angle if drawn.angle < 1 else drawn.angle - np.pi))
     with pytest.raises(ValueError, match="positions must be one of"):
-        from msslam_teach.slam.training import TrainingTask
+        from msslam_teach.experiments.slam_training import TrainingTask
 
         TrainingTask(positions="guessed")
 
 
 def test_a_training_task_with_a_bad_option_fails_when_it_is_made():
     """A sweep with a bad §6.3 option fails at once, naming the option, not in a worker after a SLAM run."""
-    from msslam_teach.slam.training import TrainingTask
+    from msslam_teach.experiments.slam_training import TrainingTask
 
     for bad, match in (
         ({"draw": "roulette"}, "draw must be one of steps, paths"),

@@ -3,9 +3,9 @@ import json
 import numpy as np
 import pytest
 
-from msslam_teach.sim.route import plan_route
 from msslam_teach.world import BUILTIN_MAPS, JoistLayout, builtin_map, load_map, load_map_file, map_from_dict, save_map_file
 from msslam_teach.world.geometry import point_segment_distance
+from msslam_teach.world.route import plan_route
 
 
 def test_is_joist_follows_alg3_by_hand():

@@ -12,8 +12,8 @@ from msslam_teach.bench import timeit
 from msslam_teach.io.types import Control
 from msslam_teach.localization.bayes1d import predict_1d, update_1d
 from msslam_teach.localization.grid import GridConfig, GridLocalizer
-from msslam_teach.sim.config import SimConfig
 from msslam_teach.sim.robot import Simulator
+from msslam_teach.simconfig import SimConfig
 from msslam_teach.world.builtin import builtin_map
 from msslam_teach.world.maps import WorldMap
 

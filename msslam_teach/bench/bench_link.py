@@ -15,8 +15,8 @@ from msslam_teach.experiments.runner import run as run_method
 from msslam_teach.io.serial_robot import SerialRobot
 from msslam_teach.io.virtual_robot import LinkFaults, VirtualRobot, VirtualRobotServer
 from msslam_teach.sim.robot import Simulator
-from msslam_teach.sim.route import plan_route
 from msslam_teach.world.builtin import load_map
+from msslam_teach.world.route import plan_route
 
 
 def _session(world, transport, faults, steps, timeout):

@@ -29,8 +29,8 @@ import numpy as np
 
 from msslam_teach.io.types import SENSORS, Control
 from msslam_teach.localization.pf import make_pf
-from msslam_teach.sim.config import SimConfig
 from msslam_teach.sim.robot import Simulator
+from msslam_teach.simconfig import SimConfig
 from msslam_teach.world.builtin import builtin_map
 
 COUNTS = (100, 1_000, 10_000, 100_000)

@@ -7,8 +7,8 @@ import numpy as np
 from msslam_teach.bench import timeit
 from msslam_teach.experiments.baselines import DeadReckoning
 from msslam_teach.experiments.runner import run as run_method
-from msslam_teach.sim.config import NoiseConfig, SimConfig
 from msslam_teach.sim.robot import Simulator
+from msslam_teach.simconfig import NoiseConfig, SimConfig
 from msslam_teach.world.builtin import builtin_map
 from msslam_teach.world.geometry import ray_cast
 

@@ -325,7 +325,7 @@ class RunSetup:
 
 
 def route_length(world) -> int:
-    from msslam_teach.sim.route import plan_route
+    from msslam_teach.world.route import plan_route
 
     return int(plan_route(world.route, world.start).steps)
 

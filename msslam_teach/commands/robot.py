@@ -43,8 +43,8 @@ def run(args) -> int:
     from msslam_teach.experiments.baselines import DeadReckoning
     from msslam_teach.experiments.runner import run as run_method
     from msslam_teach.io.serial_robot import SerialRobot
-    from msslam_teach.sim.route import plan_route
     from msslam_teach.world.builtin import load_map
+    from msslam_teach.world.route import plan_route
 
     if args.log and not args.route:
         raise UserError("a log records a drive: add --route", "--log", args.log)

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from msslam_teach.sim.config import NoiseConfig
+from msslam_teach.simconfig import NoiseConfig
 from msslam_teach.world.magnetic_field import SIGMA
 
 RECORD = Path(__file__).with_name("magnetic_runs.json")

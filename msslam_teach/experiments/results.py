@@ -866,8 +866,8 @@ def _import_before_forking() -> None:
     """
     import torch
 
+    import msslam_teach.experiments.slam_training  # noqa: F401
     import msslam_teach.learning.experiments  # noqa: F401  (torch, the encodings, the network)
-    import msslam_teach.slam.training  # noqa: F401
 
     torch.optim.SGD([torch.zeros(1, requires_grad=True)], lr=0.1)
 
@@ -916,9 +916,9 @@ def compute(seeds: int = 20, joist_seeds: int = 1, learned_seeds: int = 1, execu
     from msslam_teach.experiments.recovery import kidnap_trials, unknown_start_trials
     from msslam_teach.experiments.slam_runs import compare_rerun_designs, table
     from msslam_teach.experiments.slam_runs import kidnap_trials as slam_kidnap_trials
+    from msslam_teach.experiments.slam_training import RerunDesign
     from msslam_teach.experiments.sweep import sweep
     from msslam_teach.slam.experiments import FAIL_STEP
-    from msslam_teach.slam.training import RerunDesign
 
     for name, value in (("seeds", seeds), ("joist_seeds", joist_seeds), ("learned_seeds", learned_seeds), ("workers", workers)):
         if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:

@@ -13,8 +13,8 @@ from msslam_teach.experiments.methods import get_method
 from msslam_teach.io.log import LogWriter
 from msslam_teach.io.loop import RunResult, run
 from msslam_teach.io.types import SENSORS
-from msslam_teach.sim.config import NoiseConfig, SimConfig
 from msslam_teach.sim.robot import Simulator
+from msslam_teach.simconfig import NoiseConfig, SimConfig
 from msslam_teach.world.builtin import load_map
 
 

@@ -26,10 +26,21 @@ import numpy as np
 from msslam_teach import checks
 from msslam_teach.experiments.runner import ExperimentTask
 from msslam_teach.experiments.simulate import SimulationTask, simulate_run
+from msslam_teach.experiments.slam_training import (
+    DEVELOPMENT_DESIGNS,
+    DEVELOPMENT_RECORD,
+    DEVELOPMENT_SEEDS,
+    FIG613_RECORD,
+    FIG613_SEEDS,
+    RerunComparison,
+    _comparison_tables,
+    development_task,
+    fig613_task,
+)
 from msslam_teach.experiments.sweep import default_executor, paired_difference, summarize, sweep
 from msslam_teach.experiments.sweep import seed_list as sweep_seeds
 from msslam_teach.localization.kidnap import FeatureMissConfig
-from msslam_teach.sim.config import NoiseConfig
+from msslam_teach.simconfig import NoiseConfig
 from msslam_teach.slam.experiments import (
     COMPARISONS,
     DEFAULT_FUSION,
@@ -41,17 +52,6 @@ from msslam_teach.slam.experiments import (
     score_run,
 )
 from msslam_teach.slam.fastslam import DEFAULT_ESTIMATE
-from msslam_teach.slam.training import (
-    DEVELOPMENT_DESIGNS,
-    DEVELOPMENT_RECORD,
-    DEVELOPMENT_SEEDS,
-    FIG613_RECORD,
-    FIG613_SEEDS,
-    RerunComparison,
-    _comparison_tables,
-    development_task,
-    fig613_task,
-)
 
 
 @dataclass
@@ -419,7 +419,7 @@ def _library_commit() -> dict:
 
 
 def record_fig613_runs(path=FIG613_RECORD, seeds=FIG613_SEEDS, executor=None, progress: bool = True):
-    """Run :func:`~msslam_teach.slam.training.fig613_task` on ``seeds`` and write every seed's row to ``path`` (JSON),
+    """Run :func:`~msslam_teach.experiments.slam_training.fig613_task` on ``seeds`` and write every seed's row to ``path`` (JSON),
     with the library commit it ran at. Returns the path."""
     task = fig613_task()
     library = _library_commit()  # when the runs start

@@ -28,8 +28,8 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from msslam_teach.io.source import RobotSource
-from msslam_teach.sim.config import NoiseConfig, SimConfig
 from msslam_teach.sim.robot import Simulator
+from msslam_teach.simconfig import NoiseConfig, SimConfig
 from msslam_teach.world.builtin import load_map
 from msslam_teach.world.geometry import wrap_angle
 

@@ -19,10 +19,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from msslam_teach import seeds
-from msslam_teach.sim.route import plan_route
 from msslam_teach.world.builtin import load_map
 from msslam_teach.world.joists import JoistLayout
 from msslam_teach.world.maps import WorldMap
+from msslam_teach.world.route import plan_route
 
 PATH_KINDS = ("route", "lawnmower")
 
@@ -181,7 +181,7 @@ def points_along(waypoints, n: int) -> np.ndarray:
 
 def path_waypoints(world, path="route") -> np.ndarray:
     """The waypoints of a named path: ``route`` (the map's route, as planned
-    in 5-in steps by :func:`~msslam_teach.sim.route.plan_route`), ``lawnmower``,
+    in 5-in steps by :func:`~msslam_teach.world.route.plan_route`), ``lawnmower``,
     or a (K, 2) array of waypoints given directly."""
     world = _world(world)
     if isinstance(path, str):

@@ -10,7 +10,7 @@ A sensor is registered once, by name, with up to three *roles*:
     factory (``cls(world)`` if it has none).
 ``simulate(pose, world, noise, rng) -> data or None``
     What the simulated robot reads at the true ``pose`` ``[x, y, theta]``
-    (``noise`` is the :class:`~msslam_teach.sim.config.NoiseConfig`, ``rng``
+    (``noise`` is the :class:`~msslam_teach.simconfig.NoiseConfig`, ``rng``
     the sensor's own ``numpy.random.Generator``); ``None`` is no reading
     this step. The simulator wraps the data in a
     :class:`~msslam_teach.io.types.Reading` named after the sensor.

@@ -16,10 +16,10 @@ from msslam_teach import seeds
 from msslam_teach.io.source import RobotSource
 from msslam_teach.io.types import SENSORS, Reading, Scan
 from msslam_teach.sim import sensors as simsensors
-from msslam_teach.sim.config import SimConfig
-from msslam_teach.sim.route import plan_route
+from msslam_teach.simconfig import SimConfig
 from msslam_teach.world.geometry import wrap_angle
 from msslam_teach.world.maps import WorldMap
+from msslam_teach.world.route import plan_route
 
 _STREAMS = SENSORS + ("drive_slip", "turn_slip")
 

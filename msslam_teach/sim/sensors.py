@@ -18,7 +18,7 @@ import numpy as np
 from msslam_teach import seeds
 from msslam_teach.io.types import RangeScan
 from msslam_teach.sensing.registry import _mark_builtin, get_sensor, register_sensor, sensor_names
-from msslam_teach.sim.config import NoiseConfig
+from msslam_teach.simconfig import NoiseConfig
 from msslam_teach.world.geometry import ray_cast, wrap_angle
 from msslam_teach.world.maps import WorldMap
 

@@ -194,7 +194,7 @@ def book_options(ir_sigma: float = 1.0, encoder_sigma: float = 1.0, sensor_weigh
         ``motion``, ``landmarks`` and ``sensor_weights`` set as above).
     """
     from msslam_teach.localization.motion import MotionNoise
-    from msslam_teach.sim.config import NoiseConfig
+    from msslam_teach.simconfig import NoiseConfig
     from msslam_teach.slam.landmarks import LandmarkConfig
 
     noise = NoiseConfig(ir_sigma=float(ir_sigma), encoder_sigma=float(encoder_sigma))

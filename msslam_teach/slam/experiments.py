@@ -28,7 +28,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from msslam_teach.localization.kidnap import FeatureMissConfig
-from msslam_teach.sim.config import NoiseConfig
+from msslam_teach.simconfig import NoiseConfig
 from msslam_teach.slam.robustness import KidnapMonitor, failure_metrics, kidnap_outcome
 
 DEFAULT_FUSION = "product"
@@ -147,7 +147,7 @@ FIGURES = {
     "C.3": SlamExperiment("kidnap", "Kidnapped robot, all fused sensors", ("ir", "joist", "light", "compass"), kidnap=KIDNAP, figure="C.3"),
 }
 """Single-run figures. Figs. 6.10–6.13 (training the joist map during SLAM)
-are :func:`msslam_teach.slam.training.train_joist_map_from_slam`."""
+are :func:`msslam_teach.experiments.slam_training.train_joist_map_from_slam`."""
 
 
 def parse_resampling(spec):

@@ -14,8 +14,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from msslam_teach.sim.config import NoiseConfig, SimConfig
 from msslam_teach.sim.robot import Simulator
+from msslam_teach.simconfig import NoiseConfig, SimConfig
 
 
 class _MotionOnly(Simulator):

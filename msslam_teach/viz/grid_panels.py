@@ -16,7 +16,7 @@ from msslam_teach.io.types import Reading
 from msslam_teach.localization.bayes1d import boards_line, joist_line, run_bayes1d, simulate_line
 from msslam_teach.localization.fusion import RULES, STATIC_WEIGHTS, fuse, weighted_argmax_estimate
 from msslam_teach.sensing import GridSpec, encoder_reading, models_for
-from msslam_teach.sim.config import NoiseConfig
+from msslam_teach.simconfig import NoiseConfig
 from msslam_teach.viz.world_panel import simulate_readings
 from msslam_teach.world.builtin import load_map
 

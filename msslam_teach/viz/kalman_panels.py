@@ -371,10 +371,11 @@ def _odometry(world: str, runs: int, seed: int, encoder_sigma: float, gyro_sigma
     The odometry does not depend on the landmarks or their noise, so a panel
     that changes those reuses it; the readings are drawn again each time.
     """
-    from msslam_teach.sim.config import NoiseConfig
+    from msslam_teach.experiments import kalman_runs
+    from msslam_teach.simconfig import NoiseConfig
 
     noise = NoiseConfig(encoder_sigma=encoder_sigma, gyro_sigma=gyro_sigma)
-    base = kalman.simulate_landmark_runs(world, landmarks=kalman.corner_landmarks(world, 1), runs=runs, seed=seed, noise=noise)
+    base = kalman_runs.simulate_landmark_runs(world, landmarks=kalman.corner_landmarks(world, 1), runs=runs, seed=seed, noise=noise)
     for a in (base.truth, base.turns, base.drives, base.start_estimate, base.initial_cov):
         a.setflags(write=False)
     return base

@@ -49,8 +49,8 @@ def link_session(drop: float = 0.05, corrupt: float = 0.05, steps: int = 12, see
     from msslam_teach.io.serial_robot import NoReplyError, SerialRobot
     from msslam_teach.io.virtual_robot import LinkFaults, VirtualRobot, VirtualRobotServer
     from msslam_teach.sim.robot import Simulator
-    from msslam_teach.sim.route import plan_route
     from msslam_teach.world.builtin import load_map
+    from msslam_teach.world.route import plan_route
 
     if isinstance(steps, bool) or not isinstance(steps, (int, np.integer)) or not 1 <= steps <= 64:
         raise ValueError(f"steps must be 1..64, got {steps!r}")

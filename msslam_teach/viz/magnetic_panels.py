@@ -38,9 +38,9 @@ def plot_field(map="default", readings=None, axes=None):
     from msslam_teach.io.types import Reading
     from msslam_teach.sensing import GridSpec
     from msslam_teach.sensing.magnetic import MagneticModel
-    from msslam_teach.sim.route import plan_route
     from msslam_teach.viz.plots import plot_map
     from msslam_teach.world.builtin import load_map
+    from msslam_teach.world.route import plan_route
 
     world = load_map(map)
     model = MagneticModel(world)

@@ -31,8 +31,8 @@ from msslam_teach import seeds
 from msslam_teach.io.types import SENSORS, Control
 from msslam_teach.localization.particles import RESAMPLERS, effective_sample_size, filter_weights, normalized_weights
 from msslam_teach.localization.pf import make_pf
-from msslam_teach.sim.config import SimConfig
 from msslam_teach.sim.robot import Simulator
+from msslam_teach.simconfig import SimConfig
 from msslam_teach.world.builtin import load_map
 
 POSITION_SENSORS = ("ir", "joist", "light")

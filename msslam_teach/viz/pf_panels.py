@@ -39,9 +39,9 @@ from msslam_teach.localization.motion import MotionNoise, prediction_spread
 from msslam_teach.localization.particles import RESAMPLERS
 from msslam_teach.localization.pf import make_pf
 from msslam_teach.metrics import converged_index, heading_errors, position_errors
-from msslam_teach.sim.config import NoiseConfig, SimConfig
 from msslam_teach.sim.light_scan import LightScanConfig, default_sources, light_scan
 from msslam_teach.sim.robot import Simulator
+from msslam_teach.simconfig import NoiseConfig, SimConfig
 from msslam_teach.viz.plots import MapView, plot_map, plot_particles, plot_paths
 from msslam_teach.world.builtin import load_map
 

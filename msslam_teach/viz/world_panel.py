@@ -15,7 +15,7 @@ import ipywidgets as widgets
 import numpy as np
 
 from msslam_teach.sim import sensors as simsensors
-from msslam_teach.sim.config import NoiseConfig
+from msslam_teach.simconfig import NoiseConfig
 from msslam_teach.world.builtin import load_map
 from msslam_teach.world.geometry import wrap_angle
 

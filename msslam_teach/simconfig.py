@@ -1,4 +1,9 @@
-"""Simulator settings with the thesis defaults (§3.3)."""
+"""Simulator settings with the thesis defaults (§3.3): the noise of every sensor and of the motion, and what a simulated drive carries and suffers.
+
+Plain configuration: the filters read the noise figures from it (a filter
+assumes what the robot was simulated with), so it sits below them and does
+not import the simulator (:mod:`msslam_teach.sim`), one source of readings
+among others (the robot, a log)."""
 
 from __future__ import annotations
 
