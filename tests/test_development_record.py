@@ -214,3 +214,17 @@ def test_map_limits_records_that_disagree_are_refused(tmp_path, map_limits_recor
     path.write_text(json.dumps(dict(map_limits_record, design="mixture:0.25")))
     with pytest.raises(ValueError, match="rerun record_map_limits_runs"):
         map_limits_figures(path)
+
+
+def test_the_drawn_half_of_the_box_is_what_the_task_gives_with_drawn_positions(record):
+    # map_limits_figures takes the drawn-position figures from the development record: the box's own task with
+    # positions="drawn" must give that record's numbers exactly, so the two halves differ only in the positions
+    from msslam_teach.experiments.map_limits import MapLimitsTask
+
+    seed = 106
+    fresh = MapLimitsTask(positions="drawn")(seed)
+    recorded = next(r for r in record["rows"] if r["seed"] == seed)
+    shared = set(fresh) - {"ir_error_across"}
+    assert shared == {"map_balanced_accuracy", "sample_error_across", "angle_error", "mse_training_drive", "new/ir_only", "new/mixture:0.05"}
+    for key in shared:
+        assert fresh[key] == recorded[key], key
