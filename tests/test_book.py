@@ -49,7 +49,13 @@ def test_build_succeeds_without_warnings(built):
     proc = built["proc"]
     log = built["log"]
     assert proc.returncode == 0, log[-4000:]
-    warnings = [line for line in log.splitlines() if re.search(r"\bWARNING\b|\bERROR\b", line) and not line.startswith("[IPKernelApp]")]
+    # A kernel client's ZMQ stream may get a message after it closed (a known race in
+    # Jupyter's messaging: tornado logs "Uncaught exception in ZMQStream callback"); it
+    # says nothing of the book, whose pages the tests below check for error outputs.
+    zmq_race = "ERROR:tornado.general:Uncaught exception in ZMQStream callback"
+    warnings = [
+        line for line in log.splitlines() if re.search(r"\bWARNING\b|\bERROR\b", line) and not line.startswith("[IPKernelApp]") and line.strip() != zmq_race
+    ]
     assert not warnings, "\n".join(warnings[:20])
     assert "build succeeded" in log
 
